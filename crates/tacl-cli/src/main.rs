@@ -1,0 +1,39 @@
+//! `tacl`: trajectory-level automatic curriculum learning for legged robots.
+
+mod commands;
+mod output;
+
+use clap::{Parser, Subcommand};
+
+/// Train legged robots across unstructured terrain with a trajectory-level
+/// automatic curriculum.
+#[derive(Parser, Debug)]
+#[command(name = "tacl", version, about, long_about = None, propagate_version = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Generate a built-in map (height map, trajectories, preview), or inspect
+    /// a height map of your own.
+    Map(commands::map::MapArgs),
+    /// Run the main job on its embedded default and write a report.
+    Demo(commands::demo::DemoArgs),
+}
+
+fn main() -> std::process::ExitCode {
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Command::Map(a) => commands::map::run(a),
+        Command::Demo(a) => commands::demo::run(a),
+    };
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

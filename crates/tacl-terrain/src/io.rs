@@ -1,0 +1,511 @@
+//! Height-map files: 16-bit grayscale PNG and NumPy `.npy` (f32, f64 or i16),
+//! each with a JSON sidecar that gives the grid.
+//!
+//! * Array layout in both formats: rows are y (row 0 = smallest y), columns are
+//!   x, as in [`HeightMap`] and MuJoCo height fields.
+//! * Integer files (PNG, i16 `.npy`) hold units: `height_m = offset_m +
+//!   vertical_scale_m * value`, the int16 x vertical-scale convention of
+//!   legged_gym (0.005 m) and MuJoCo with an explicit offset, since PNG values are
+//!   unsigned.
+//! * The sidecar of `name.png` or `name.npy` is `name.json`.
+//!
+//! Every writer goes through a temporary file in the target folder and a rename,
+//! so a failed or interrupted write never leaves a half-written file in place of
+//! a good one.
+
+use std::fs::File;
+use std::io::{BufReader, BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use npyz::WriterBuilder;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Result, TerrainError};
+use crate::heightmap::HeightMap;
+
+/// Vertical quantum of Extreme Parkour and legged_gym height fields.
+pub const DEFAULT_VERTICAL_SCALE_M: f64 = 0.005;
+
+/// The grid description stored beside a height-map file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Sidecar {
+    /// Grid spacing in metres, in (0, 10].
+    pub cell_size_m: f64,
+    /// World x of sample (0, 0) in metres (default 0).
+    #[serde(default)]
+    pub origin_x_m: f64,
+    /// World y of sample (0, 0) in metres (default 0).
+    #[serde(default)]
+    pub origin_y_m: f64,
+    /// Metres per integer unit, in (0, 1]; required for PNG and i16 `.npy`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vertical_scale_m: Option<f64>,
+    /// Height in metres of integer value 0; required for PNG and i16 `.npy`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub offset_m: Option<f64>,
+}
+
+impl Sidecar {
+    fn validate(&self, path: &Path) -> Result<()> {
+        let name = path.display().to_string();
+        if !(self.cell_size_m.is_finite() && self.cell_size_m > 0.0 && self.cell_size_m <= 10.0) {
+            return Err(TerrainError::field(
+                &name,
+                "cell_size_m",
+                format!("{} is outside the range (0, 10] m", self.cell_size_m),
+            ));
+        }
+        for (field, v) in [
+            ("origin_x_m", self.origin_x_m),
+            ("origin_y_m", self.origin_y_m),
+        ] {
+            if !(v.is_finite() && v.abs() <= 1e6) {
+                return Err(TerrainError::field(
+                    &name,
+                    field,
+                    format!("{v} is outside the range [-1e6, 1e6] m"),
+                ));
+            }
+        }
+        if let Some(vs) = self.vertical_scale_m
+            && !(vs.is_finite() && vs > 0.0 && vs <= 1.0)
+        {
+            return Err(TerrainError::field(
+                &name,
+                "vertical_scale_m",
+                format!("{vs} is outside the range (0, 1] m per unit"),
+            ));
+        }
+        if let Some(off) = self.offset_m
+            && !(off.is_finite() && off.abs() <= 1e4)
+        {
+            return Err(TerrainError::field(
+                &name,
+                "offset_m",
+                format!("{off} is outside the range [-1e4, 1e4] m"),
+            ));
+        }
+        Ok(())
+    }
+
+    /// `(vertical_scale_m, offset_m)`, both required for integer files.
+    fn integer_scale(&self, path: &Path, kind: &str) -> Result<(f64, f64)> {
+        let name = path.display().to_string();
+        let missing = |field: &str| {
+            TerrainError::field(
+                &name,
+                field,
+                format!("missing; required for {kind} height maps"),
+            )
+        };
+        Ok((
+            self.vertical_scale_m
+                .ok_or_else(|| missing("vertical_scale_m"))?,
+            self.offset_m.ok_or_else(|| missing("offset_m"))?,
+        ))
+    }
+}
+
+/// The sidecar path of a height-map file: the same name with `.json`.
+pub fn sidecar_path(file: &Path) -> PathBuf {
+    file.with_extension("json")
+}
+
+/// Reads and validates a sidecar.
+pub fn read_sidecar(path: &Path) -> Result<Sidecar> {
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        if e.kind() == std::io::ErrorKind::NotFound {
+            TerrainError::format(
+                path,
+                "sidecar not found (it gives cell_size_m and the grid origin)",
+            )
+        } else {
+            TerrainError::io(path, e)
+        }
+    })?;
+    let sidecar: Sidecar = serde_json::from_str(&text)
+        .map_err(|e| TerrainError::format(path, format!("invalid sidecar: {e}")))?;
+    sidecar.validate(path)?;
+    Ok(sidecar)
+}
+
+/// Writes a file through a temporary file in the same folder and a rename, so
+/// `path` holds either its old content or the complete new one.
+pub fn write_atomic(
+    path: &Path,
+    write: impl FnOnce(&mut BufWriter<&mut File>) -> std::io::Result<()>,
+) -> Result<()> {
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let mut tmp = tempfile::Builder::new()
+        .prefix(".tacl-")
+        .suffix(".tmp")
+        .tempfile_in(dir)
+        .map_err(|e| TerrainError::io(dir, e))?;
+    {
+        let mut w = BufWriter::new(tmp.as_file_mut());
+        write(&mut w)
+            .and_then(|_| w.flush())
+            .map_err(|e| TerrainError::io(path, e))?;
+    }
+    tmp.as_file()
+        .sync_all()
+        .map_err(|e| TerrainError::io(path, e))?;
+    // Temporary files are created private; results are ordinary files.
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::set_permissions(tmp.path(), std::fs::Permissions::from_mode(0o644))
+            .map_err(|e| TerrainError::io(path, e))?;
+    }
+    tmp.persist(path)
+        .map_err(|e| TerrainError::io(path, e.error))?;
+    Ok(())
+}
+
+fn write_sidecar(path: &Path, sidecar: &Sidecar) -> Result<()> {
+    let text = serde_json::to_string_pretty(sidecar).expect("sidecar serialises");
+    write_atomic(path, |w| writeln!(w, "{text}"))
+}
+
+fn grid_sidecar(map: &HeightMap) -> Sidecar {
+    let [ox, oy] = map.origin_m();
+    Sidecar {
+        cell_size_m: map.cell_m() as f64,
+        origin_x_m: ox as f64,
+        origin_y_m: oy as f64,
+        vertical_scale_m: None,
+        offset_m: None,
+    }
+}
+
+fn map_from_sidecar(
+    path: &Path,
+    sidecar: &Sidecar,
+    nx: usize,
+    ny: usize,
+    h: Vec<f32>,
+) -> Result<HeightMap> {
+    HeightMap::new(
+        &path.display().to_string(),
+        nx,
+        ny,
+        sidecar.cell_size_m as f32,
+        [sidecar.origin_x_m as f32, sidecar.origin_y_m as f32],
+        h,
+    )
+}
+
+/// Integer units of every height at `vertical_scale_m`, and their minimum.
+fn to_units(map: &HeightMap, vertical_scale_m: f64) -> (Vec<i64>, i64) {
+    let units: Vec<i64> = map
+        .heights_m()
+        .iter()
+        .map(|&h| (h as f64 / vertical_scale_m).round() as i64)
+        .collect();
+    let min = units.iter().copied().min().unwrap_or(0);
+    (units, min)
+}
+
+#[inline]
+fn from_units(offset_m: f64, vertical_scale_m: f64, v: f64) -> f32 {
+    (offset_m + vertical_scale_m * v) as f32
+}
+
+/// Loads a height map from a `.png` or `.npy` file and its sidecar.
+pub fn load(path: &Path) -> Result<HeightMap> {
+    if !path.is_file() {
+        return Err(TerrainError::format(path, "height-map file not found"));
+    }
+    match path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .as_deref()
+    {
+        Some("png") => load_png(path),
+        Some("npy") => load_npy(path),
+        other => Err(TerrainError::format(
+            path,
+            format!(
+                "unsupported height-map format `{}`: expected .png (16-bit grayscale) or .npy",
+                other.unwrap_or("")
+            ),
+        )),
+    }
+}
+
+/// Loads a 16-bit (or 8-bit) grayscale PNG; needs `vertical_scale_m` and
+/// `offset_m` in the sidecar.
+pub fn load_png(path: &Path) -> Result<HeightMap> {
+    let sidecar_file = sidecar_path(path);
+    let sidecar = read_sidecar(&sidecar_file)?;
+    let (vs, off) = sidecar.integer_scale(&sidecar_file, "PNG")?;
+    let reader = image::ImageReader::open(path)
+        .map_err(|e| TerrainError::io(path, e))?
+        .with_guessed_format()
+        .map_err(|e| TerrainError::io(path, e))?;
+    if reader.format() != Some(image::ImageFormat::Png) {
+        return Err(TerrainError::format(path, "not a PNG file"));
+    }
+    let img = reader
+        .decode()
+        .map_err(|e| TerrainError::format(path, format!("corrupt PNG: {e}")))?;
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    let heights: Vec<f32> = match img {
+        image::DynamicImage::ImageLuma16(buf) => buf
+            .into_raw()
+            .into_iter()
+            .map(|v| from_units(off, vs, v as f64))
+            .collect(),
+        image::DynamicImage::ImageLuma8(buf) => buf
+            .into_raw()
+            .into_iter()
+            .map(|v| from_units(off, vs, v as f64))
+            .collect(),
+        other => {
+            return Err(TerrainError::format(
+                path,
+                format!(
+                    "unsupported PNG colour type {:?}: expected 16-bit (or 8-bit) grayscale",
+                    other.color()
+                ),
+            ));
+        }
+    };
+    map_from_sidecar(path, &sidecar, w, h, heights)
+}
+
+/// Saves a map as a 16-bit grayscale PNG plus its sidecar, quantised to
+/// `vertical_scale_m`; the offset is the lowest height, so every value is
+/// non-negative. Fails when the height range does not fit 65 535 units.
+pub fn save_png16(map: &HeightMap, path: &Path, vertical_scale_m: f64) -> Result<Sidecar> {
+    let (units, min) = to_units(map, vertical_scale_m);
+    let max = units.iter().copied().max().unwrap_or(0);
+    if max - min > u16::MAX as i64 {
+        return Err(TerrainError::format(
+            path,
+            format!(
+                "height range {:.3} m does not fit 16 bits at {vertical_scale_m} m per unit",
+                (max - min) as f64 * vertical_scale_m
+            ),
+        ));
+    }
+    let raw: Vec<u16> = units.iter().map(|&u| (u - min) as u16).collect();
+    let buf = image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_raw(
+        map.nx() as u32,
+        map.ny() as u32,
+        raw,
+    )
+    .expect("buffer matches the grid");
+    let mut encoded = std::io::Cursor::new(Vec::new());
+    image::DynamicImage::ImageLuma16(buf)
+        .write_to(&mut encoded, image::ImageFormat::Png)
+        .map_err(|e| TerrainError::format(path, format!("PNG encoding failed: {e}")))?;
+    write_atomic(path, |w| w.write_all(encoded.get_ref()))?;
+    let sidecar = Sidecar {
+        vertical_scale_m: Some(vertical_scale_m),
+        offset_m: Some(min as f64 * vertical_scale_m),
+        ..grid_sidecar(map)
+    };
+    write_sidecar(&sidecar_path(path), &sidecar)?;
+    Ok(sidecar)
+}
+
+/// Element type of a `.npy` height map.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum NpyDtype {
+    /// Little-endian f32 metres (`<f4`).
+    F32,
+    /// Little-endian int16 units (`<i2`), scaled by the sidecar.
+    I16,
+}
+
+/// Loads a 2-D `.npy` array of shape `(ny, nx)`: f32 or f64 metres, or i16
+/// units scaled by the sidecar.
+pub fn load_npy(path: &Path) -> Result<HeightMap> {
+    let sidecar_file = sidecar_path(path);
+    let sidecar = read_sidecar(&sidecar_file)?;
+    let file = File::open(path).map_err(|e| TerrainError::io(path, e))?;
+    let npy = npyz::NpyFile::new(BufReader::new(file))
+        .map_err(|e| TerrainError::format(path, format!("corrupt .npy header: {e}")))?;
+    let shape = npy.shape().to_vec();
+    if shape.len() != 2 {
+        return Err(TerrainError::format(
+            path,
+            format!("array has shape {shape:?}: expected 2 dimensions (ny, nx)"),
+        ));
+    }
+    let (ny, nx) = (shape[0] as usize, shape[1] as usize);
+    let fortran = npy.order() == npyz::Order::Fortran;
+    let descr = npy.dtype().descr();
+    let corrupt = |e: std::io::Error| TerrainError::format(path, format!("corrupt .npy data: {e}"));
+    let mut heights: Vec<f32> = match descr.as_str() {
+        "'<f4'" => npy.into_vec::<f32>().map_err(corrupt)?,
+        "'<f8'" => npy
+            .into_vec::<f64>()
+            .map_err(corrupt)?
+            .into_iter()
+            .map(|v| v as f32)
+            .collect(),
+        "'<i2'" => {
+            let (vs, off) = sidecar.integer_scale(&sidecar_file, "int16 .npy")?;
+            npy.into_vec::<i16>()
+                .map_err(corrupt)?
+                .into_iter()
+                .map(|v| from_units(off, vs, v as f64))
+                .collect()
+        }
+        other => {
+            return Err(TerrainError::format(
+                path,
+                format!("unsupported dtype {other}: expected float32, float64 or int16"),
+            ));
+        }
+    };
+    if fortran {
+        // Column-major on disk: element (r, c) is at c * ny + r.
+        let cm = heights;
+        heights = (0..ny * nx).map(|i| cm[(i % nx) * ny + i / nx]).collect();
+    }
+    map_from_sidecar(path, &sidecar, nx, ny, heights)
+}
+
+/// Saves a map as a `(ny, nx)` `.npy` array plus its sidecar.
+pub fn save_npy(
+    map: &HeightMap,
+    path: &Path,
+    dtype: NpyDtype,
+    vertical_scale_m: f64,
+) -> Result<Sidecar> {
+    let shape = [map.ny() as u64, map.nx() as u64];
+    let sidecar = match dtype {
+        NpyDtype::F32 => {
+            write_atomic(path, |w| {
+                let mut npy = npyz::WriteOptions::new()
+                    .default_dtype()
+                    .shape(&shape)
+                    .writer(w)
+                    .begin_nd()?;
+                npy.extend(map.heights_m().iter().copied())?;
+                npy.finish()
+            })?;
+            grid_sidecar(map)
+        }
+        NpyDtype::I16 => {
+            let (units, _) = to_units(map, vertical_scale_m);
+            if let Some(bad) = units
+                .iter()
+                .find(|&&u| u < i16::MIN as i64 || u > i16::MAX as i64)
+            {
+                return Err(TerrainError::format(
+                    path,
+                    format!(
+                        "height {:.3} m does not fit int16 at {vertical_scale_m} m per unit",
+                        *bad as f64 * vertical_scale_m
+                    ),
+                ));
+            }
+            write_atomic(path, |w| {
+                let mut npy = npyz::WriteOptions::new()
+                    .default_dtype()
+                    .shape(&shape)
+                    .writer(w)
+                    .begin_nd()?;
+                npy.extend(units.iter().map(|&u| u as i16))?;
+                npy.finish()
+            })?;
+            Sidecar {
+                vertical_scale_m: Some(vertical_scale_m),
+                offset_m: Some(0.0),
+                ..grid_sidecar(map)
+            }
+        }
+    };
+    write_sidecar(&sidecar_path(path), &sidecar)?;
+    Ok(sidecar)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample_map() -> HeightMap {
+        let (nx, ny) = (37, 23);
+        let h = (0..nx * ny)
+            .map(|i| ((i as f32 * 0.37).sin() * 0.8 - 0.3) + (i % 7) as f32 * 0.013)
+            .collect();
+        HeightMap::new("sample", nx, ny, 0.05, [-5.0, 2.5], h).unwrap()
+    }
+
+    #[test]
+    fn png16_round_trip_is_exact_up_to_the_quantum() {
+        let dir = tempfile::tempdir().unwrap();
+        let map = sample_map();
+        let p = dir.path().join("m.png");
+        save_png16(&map, &p, 0.005).unwrap();
+        let back = load(&p).unwrap();
+        assert_eq!((back.nx(), back.ny()), (map.nx(), map.ny()));
+        assert_eq!(back.origin_m(), map.origin_m());
+        assert_eq!(back.cell_m(), map.cell_m());
+        let err = map
+            .heights_m()
+            .iter()
+            .zip(back.heights_m())
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0f32, f32::max);
+        assert!(err <= 0.0025 + 1e-6, "max error {err}");
+        // A second round trip of quantised data is exact.
+        let p2 = dir.path().join("m2.png");
+        save_png16(&back, &p2, 0.005).unwrap();
+        let again = load(&p2).unwrap();
+        let err2 = back
+            .heights_m()
+            .iter()
+            .zip(again.heights_m())
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0f32, f32::max);
+        assert!(err2 < 1e-6, "re-quantised error {err2}");
+    }
+
+    #[test]
+    fn npy_round_trips() {
+        let dir = tempfile::tempdir().unwrap();
+        let map = sample_map();
+        let p = dir.path().join("f.npy");
+        save_npy(&map, &p, NpyDtype::F32, 0.005).unwrap();
+        assert_eq!(load(&p).unwrap(), map);
+        let q = dir.path().join("i.npy");
+        save_npy(&map, &q, NpyDtype::I16, 0.005).unwrap();
+        let back = load(&q).unwrap();
+        for (a, b) in map.heights_m().iter().zip(back.heights_m()) {
+            assert!((a - b).abs() <= 0.0025 + 1e-6);
+        }
+    }
+
+    #[test]
+    fn fortran_order_npy_is_transposed_on_read() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("fo.npy");
+        // 2 x 3 array [[0,1,2],[3,4,5]] stored column-major: 0 3 1 4 2 5.
+        let mut bytes = Vec::new();
+        {
+            let mut w = npyz::WriteOptions::new()
+                .default_dtype()
+                .shape(&[2, 3])
+                .order(npyz::Order::Fortran)
+                .writer(&mut bytes)
+                .begin_nd()
+                .unwrap();
+            w.extend([0.0f32, 3.0, 1.0, 4.0, 2.0, 5.0]).unwrap();
+            w.finish().unwrap();
+        }
+        std::fs::write(&p, bytes).unwrap();
+        std::fs::write(dir.path().join("fo.json"), r#"{"cell_size_m": 1.0}"#).unwrap();
+        let m = load(&p).unwrap();
+        assert_eq!(m.heights_m(), &[0.0, 1.0, 2.0, 3.0, 4.0, 5.0]);
+    }
+}
