@@ -9,10 +9,11 @@ BIN   := target/release/tacl
 
 .PHONY: setup build demo test lint clean
 
-# Everything the build needs that cargo does not fetch by itself. Later parts
-# (MuJoCo, libtorch) add their PyPI installs here; today it only checks cargo.
+# Everything the build needs that cargo does not fetch by itself: MuJoCo's C
+# library from its PyPI wheel (into .deps/, with a virtual environment in .venv/).
 setup:
 	@command -v $(CARGO) >/dev/null || { echo "error: cargo not found (install Rust 1.95)"; exit 1; }
+	@scripts/setup-mujoco.sh
 
 build: setup
 	$(CARGO) build --release --locked -p tacl-cli

@@ -1,0 +1,379 @@
+//! Environment configuration (TOML). Every default is the Extreme Parkour
+//! teacher's value (../shared/reference/extreme-parkour-teacher.md section 2)
+//! unless its comment says otherwise; deviations from the reference are flags
+//! whose default is the reference's behaviour.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Result, SimError};
+
+/// The whole environment configuration.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EnvConfig {
+    /// Actuation (section 2.2).
+    pub control: ControlConfig,
+    /// Episodes, resets and commands (sections 2.1, 2.6, 2.10).
+    pub episode: EpisodeConfig,
+    /// Waypoints and heading (section 2.5).
+    pub goals: GoalConfig,
+    /// Failure terminations (section 2.8).
+    pub termination: TerminationConfig,
+    /// Reward scales (section 2.9).
+    pub rewards: RewardConfig,
+    /// Domain randomisation (section 2.7).
+    pub randomization: RandomizationConfig,
+    /// Segment labels for the curriculum.
+    pub segments: SegmentConfig,
+}
+
+/// PD position control around the default pose.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControlConfig {
+    /// Proportional gain, N m / rad. Range (0, 500].
+    pub kp: f64,
+    /// Derivative gain, N m s / rad. Range [0, 50].
+    pub kd: f64,
+    /// Joint target = default + action_scale * action, rad. Range (0, 2].
+    pub action_scale: f64,
+    /// Raw actions are clipped to +-clip_actions (reference 1.2 / 0.25 = 4.8). Range (0, 100].
+    pub clip_actions: f64,
+    /// Physics steps per policy step. Range [1, 50].
+    pub decimation: usize,
+    /// Physics time step, s. Range (0, 0.05].
+    pub dt_s: f64,
+    /// Default joint angles in policy order FR, FL, RR, RL x (hip, thigh, calf), rad.
+    pub default_joint_rad: [f64; 12],
+    /// Policy steps of action delay (reference: 0, then 1 after 8000 iterations). Range [0, 7].
+    pub action_delay_steps: usize,
+}
+
+impl Default for ControlConfig {
+    fn default() -> Self {
+        Self {
+            kp: 40.0,
+            kd: 1.0,
+            action_scale: 0.25,
+            clip_actions: 1.2 / 0.25,
+            decimation: 4,
+            dt_s: 0.005,
+            // Extreme Parkour's A1 defaults, which suit the Go2's ranges too.
+            default_joint_rad: [-0.1, 0.8, -1.5, 0.1, 0.8, -1.5, -0.1, 1.0, -1.5, 0.1, 1.0, -1.5],
+            action_delay_steps: 0,
+        }
+    }
+}
+
+/// Episodes, resets and commands.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EpisodeConfig {
+    /// Episode length, s (1000 policy steps). Range (0, 3600].
+    pub episode_length_s: f64,
+    /// Base spawn height above the highest terrain within 0.3 m of the start, m.
+    /// Range (0, 2].
+    pub spawn_height_m: f64,
+    /// Reset joint angles are default + U(lo, hi) per joint, rad (reference [0, 0.9]).
+    pub reset_joint_offset_rad: [f64; 2],
+    /// Clamp reset joint angles to the joint ranges. The reference does not say
+    /// how PhysX resolves angles outside the limits (its quirk 7.7); false keeps
+    /// them as drawn.
+    pub clamp_reset_to_joint_range: bool,
+    /// Commanded forward speed range, m/s.
+    pub lin_vel_x_mps: [f64; 2],
+    /// Commands are resampled every this many seconds of an episode. Range (0, 3600].
+    pub command_resample_s: f64,
+    /// Start episodes at a random step in [0, episode length) on the first reset
+    /// (reference `init_at_random_ep_len`).
+    pub init_at_random_episode_length: bool,
+}
+
+impl Default for EpisodeConfig {
+    fn default() -> Self {
+        Self {
+            episode_length_s: 20.0,
+            spawn_height_m: 0.42,
+            reset_joint_offset_rad: [0.0, 0.9],
+            clamp_reset_to_joint_range: true,
+            lin_vel_x_mps: [0.3, 0.8],
+            command_resample_s: 6.0,
+            init_at_random_episode_length: false,
+        }
+    }
+}
+
+/// Waypoint tracking.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GoalConfig {
+    /// A goal counts once the base is within this xy distance, m. Range (0, 5].
+    pub reach_radius_m: f64,
+    /// ... for more than this many policy steps. Range [0, 1000].
+    pub reach_delay_steps: u32,
+    /// Reset the reach timer when the base leaves the radius (the reference
+    /// does not, quirk 7.9).
+    pub reset_timer_on_leave: bool,
+    /// Wrap yaw errors to [-pi, pi] (the reference does not, quirk 7.1).
+    pub wrap_yaw: bool,
+    /// Policy steps between refreshes of the heading observations and the height scan. Range [1, 100].
+    pub refresh_steps: u32,
+}
+
+impl Default for GoalConfig {
+    fn default() -> Self {
+        Self {
+            reach_radius_m: 0.2,
+            reach_delay_steps: 5,
+            reset_timer_on_leave: false,
+            wrap_yaw: false,
+            refresh_steps: 5,
+        }
+    }
+}
+
+/// Failure terminations.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TerminationConfig {
+    /// Roll beyond which the robot has fallen, rad.
+    pub max_roll_rad: f64,
+    /// Pitch beyond which the robot has fallen, rad.
+    pub max_pitch_rad: f64,
+    /// Fallen into a pit: base lower than this below the map's reference ground
+    /// (its median height; 0 on both built-in maps, as the reference's z < -0.25), m.
+    pub fall_depth_m: f64,
+}
+
+impl Default for TerminationConfig {
+    fn default() -> Self {
+        Self {
+            max_roll_rad: 1.5,
+            max_pitch_rad: 1.5,
+            fall_depth_m: 0.25,
+        }
+    }
+}
+
+/// Reward scales (multiplied by the policy dt at start-up, as the reference).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RewardConfig {
+    /// Velocity towards the current goal, capped at the command.
+    pub tracking_goal_vel: f64,
+    /// exp(-|yaw error|).
+    pub tracking_yaw: f64,
+    /// Vertical base velocity squared.
+    pub lin_vel_z: f64,
+    /// Roll and pitch rates squared.
+    pub ang_vel_xy: f64,
+    /// Projected gravity xy squared (only on the reference's flat class; 0 here).
+    pub orientation: f64,
+    /// Joint accelerations squared.
+    pub dof_acc: f64,
+    /// Thigh, calf and base bodies in contact.
+    pub collision: f64,
+    /// L2 norm of the action change.
+    pub action_rate: f64,
+    /// Torque change squared.
+    pub delta_torques: f64,
+    /// Torques squared.
+    pub torques: f64,
+    /// Hip angles away from default, squared.
+    pub hip_pos: f64,
+    /// All joint angles away from default, squared.
+    pub dof_error: f64,
+    /// A foot with horizontal force above 4x its vertical force.
+    pub feet_stumble: f64,
+    /// Feet in contact on a cliff edge.
+    pub feet_edge: f64,
+    /// Clip the total reward at 0 from below (reference `only_positive_rewards`).
+    pub only_positive_rewards: bool,
+    /// `feet_edge` applies above this terrain level (reference: 3). Tasks without
+    /// a level (any map other than map-hcl) are always penalised.
+    pub feet_edge_min_level: u32,
+}
+
+impl Default for RewardConfig {
+    fn default() -> Self {
+        Self {
+            tracking_goal_vel: 1.5,
+            tracking_yaw: 0.5,
+            lin_vel_z: -1.0,
+            ang_vel_xy: -0.05,
+            orientation: -1.0,
+            dof_acc: -2.5e-7,
+            collision: -10.0,
+            action_rate: -0.1,
+            delta_torques: -1.0e-7,
+            torques: -1.0e-5,
+            hip_pos: -0.5,
+            dof_error: -0.04,
+            feet_stumble: -1.0,
+            feet_edge: -1.0,
+            only_positive_rewards: true,
+            feet_edge_min_level: 3,
+        }
+    }
+}
+
+/// Domain randomisation, each part switchable.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RandomizationConfig {
+    /// Randomise the robot's friction coefficient.
+    pub friction: bool,
+    /// Friction range.
+    pub friction_range: [f64; 2],
+    /// Add mass to the base.
+    pub added_mass: bool,
+    /// Added mass range, kg.
+    pub added_mass_kg: [f64; 2],
+    /// Offset the base centre of mass (each axis independently).
+    pub com_offset: bool,
+    /// Offset range per axis, m.
+    pub com_offset_m: [f64; 2],
+    /// Scale Kp and Kd per environment and joint.
+    pub motor_strength: bool,
+    /// Motor strength range.
+    pub motor_strength_range: [f64; 2],
+    /// Push every environment now and then.
+    pub push: bool,
+    /// Interval between pushes, s.
+    pub push_interval_s: f64,
+    /// Pushes set the base xy velocity to U(-v, v), m/s.
+    pub push_max_vel_mps: f64,
+    /// Friction, mass and centre of mass live in the MuJoCo model, which all
+    /// environments of a model share. Environments are spread over this many
+    /// model copies, each with its own draw (the reference draws friction from
+    /// 64 buckets too). Range [1, 256].
+    pub model_buckets: usize,
+}
+
+impl Default for RandomizationConfig {
+    fn default() -> Self {
+        Self {
+            friction: true,
+            friction_range: [0.6, 2.0],
+            added_mass: true,
+            added_mass_kg: [0.0, 3.0],
+            com_offset: true,
+            com_offset_m: [-0.2, 0.2],
+            motor_strength: true,
+            motor_strength_range: [0.8, 1.2],
+            push: true,
+            push_interval_s: 8.0,
+            push_max_vel_mps: 0.5,
+            model_buckets: 8,
+        }
+    }
+}
+
+impl RandomizationConfig {
+    /// No randomisation at all (tests, evaluation of the nominal robot).
+    pub fn off() -> Self {
+        Self {
+            friction: false,
+            added_mass: false,
+            com_offset: false,
+            motor_strength: false,
+            push: false,
+            model_buckets: 1,
+            ..Self::default()
+        }
+    }
+}
+
+/// Segment labels.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SegmentConfig {
+    /// Tolerance eps of the time limit T_i = l_i / v + eps, s: the goal must be
+    /// held for 0.1 s and the robot must turn and accelerate. Range [0, 60].
+    pub time_tolerance_s: f64,
+}
+
+impl Default for SegmentConfig {
+    fn default() -> Self {
+        Self { time_tolerance_s: 1.0 }
+    }
+}
+
+fn check(field: &str, ok: bool, range: &str, v: impl std::fmt::Display) -> Result<()> {
+    if ok {
+        Ok(())
+    } else {
+        Err(SimError::Config {
+            field: field.to_string(),
+            reason: format!("{v} is outside the range {range}"),
+        })
+    }
+}
+
+fn check_pair(field: &str, r: [f64; 2], lo: f64, hi: f64) -> Result<()> {
+    let ok = r[0].is_finite() && r[1].is_finite() && lo <= r[0] && r[0] <= r[1] && r[1] <= hi;
+    check(field, ok, &format!("lo <= hi within [{lo}, {hi}]"), format!("[{}, {}]", r[0], r[1]))
+}
+
+impl EnvConfig {
+    /// Reads a TOML file.
+    pub fn load(path: &std::path::Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|e| SimError::File {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        })?;
+        let cfg: Self = toml::from_str(&text).map_err(|e| SimError::File {
+            path: path.to_path_buf(),
+            reason: e.message().to_string(),
+        })?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// Checks every field against its documented range.
+    pub fn validate(&self) -> Result<()> {
+        let c = &self.control;
+        check("control.kp", c.kp > 0.0 && c.kp <= 500.0, "(0, 500]", c.kp)?;
+        check("control.kd", (0.0..=50.0).contains(&c.kd), "[0, 50]", c.kd)?;
+        check("control.action_scale", c.action_scale > 0.0 && c.action_scale <= 2.0, "(0, 2]", c.action_scale)?;
+        check("control.clip_actions", c.clip_actions > 0.0 && c.clip_actions <= 100.0, "(0, 100]", c.clip_actions)?;
+        check("control.decimation", (1..=50).contains(&c.decimation), "[1, 50]", c.decimation)?;
+        check("control.dt_s", c.dt_s > 0.0 && c.dt_s <= 0.05, "(0, 0.05]", c.dt_s)?;
+        check("control.action_delay_steps", c.action_delay_steps <= 7, "[0, 7]", c.action_delay_steps)?;
+        let e = &self.episode;
+        check("episode.episode_length_s", e.episode_length_s > 0.0 && e.episode_length_s <= 3600.0, "(0, 3600]", e.episode_length_s)?;
+        check("episode.spawn_height_m", e.spawn_height_m > 0.0 && e.spawn_height_m <= 2.0, "(0, 2]", e.spawn_height_m)?;
+        check_pair("episode.reset_joint_offset_rad", e.reset_joint_offset_rad, -3.2, 3.2)?;
+        check_pair("episode.lin_vel_x_mps", e.lin_vel_x_mps, 0.05, 5.0)?;
+        check("episode.command_resample_s", e.command_resample_s > 0.0 && e.command_resample_s <= 3600.0, "(0, 3600]", e.command_resample_s)?;
+        let g = &self.goals;
+        check("goals.reach_radius_m", g.reach_radius_m > 0.0 && g.reach_radius_m <= 5.0, "(0, 5]", g.reach_radius_m)?;
+        check("goals.reach_delay_steps", g.reach_delay_steps <= 1000, "[0, 1000]", g.reach_delay_steps)?;
+        check("goals.refresh_steps", (1..=100).contains(&g.refresh_steps), "[1, 100]", g.refresh_steps)?;
+        let t = &self.termination;
+        check("termination.max_roll_rad", t.max_roll_rad > 0.0 && t.max_roll_rad <= 3.2, "(0, 3.2]", t.max_roll_rad)?;
+        check("termination.max_pitch_rad", t.max_pitch_rad > 0.0 && t.max_pitch_rad <= 3.2, "(0, 3.2]", t.max_pitch_rad)?;
+        check("termination.fall_depth_m", t.fall_depth_m > 0.0 && t.fall_depth_m <= 10.0, "(0, 10]", t.fall_depth_m)?;
+        let r = &self.randomization;
+        check_pair("randomization.friction_range", r.friction_range, 0.0, 10.0)?;
+        check_pair("randomization.added_mass_kg", r.added_mass_kg, -5.0, 20.0)?;
+        check_pair("randomization.com_offset_m", r.com_offset_m, -0.5, 0.5)?;
+        check_pair("randomization.motor_strength_range", r.motor_strength_range, 0.0, 5.0)?;
+        check("randomization.push_interval_s", r.push_interval_s > 0.0, "(0, inf)", r.push_interval_s)?;
+        check("randomization.push_max_vel_mps", (0.0..=10.0).contains(&r.push_max_vel_mps), "[0, 10]", r.push_max_vel_mps)?;
+        check("randomization.model_buckets", (1..=256).contains(&r.model_buckets), "[1, 256]", r.model_buckets)?;
+        let s = &self.segments;
+        check("segments.time_tolerance_s", (0.0..=60.0).contains(&s.time_tolerance_s), "[0, 60]", s.time_tolerance_s)?;
+        Ok(())
+    }
+
+    /// Policy time step, s.
+    pub fn policy_dt_s(&self) -> f64 {
+        self.control.dt_s * self.control.decimation as f64
+    }
+
+    /// Episode length in policy steps (reference: ceil(20 / 0.02) = 1000).
+    pub fn max_episode_steps(&self) -> u32 {
+        (self.episode.episode_length_s / self.policy_dt_s()).ceil() as u32
+    }
+}

@@ -1,0 +1,28 @@
+//! Simulation for tacl: the Unitree Go2 in MuJoCo on any height map, many
+//! environments in parallel, following waypoint trajectories as in the Extreme
+//! Parkour teacher task.
+//!
+//! * [`robot`]: the Go2 MJCF and the robot-on-terrain model;
+//! * [`env`]: the vectorised environment [`VecEnv`];
+//! * [`obs`], [`rewards`]: the observation layout and the named reward terms;
+//! * [`config`]: every setting, TOML, with the reference's defaults;
+//! * [`task`]: trajectories and where they come from;
+//! * [`bench`]: the simulator benchmark.
+
+#![warn(missing_docs)]
+
+pub mod bench;
+pub mod config;
+pub mod env;
+pub mod error;
+pub mod math;
+pub mod obs;
+pub mod rewards;
+pub mod robot;
+pub mod task;
+
+pub use config::EnvConfig;
+pub use env::{EpisodeInfo, SegmentEnd, SegmentOutcome, VecEnv};
+pub use error::{Result, SimError};
+pub use robot::RobotSpec;
+pub use task::{FixedTasks, Task, TaskSource};
