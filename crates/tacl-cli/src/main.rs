@@ -21,6 +21,8 @@ enum Command {
     Map(commands::map::MapArgs),
     /// Run the main job on its embedded default and write a report.
     Demo(commands::demo::DemoArgs),
+    /// Benchmarks that print their figures (speed of the simulator, ...).
+    Bench(commands::bench::BenchArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -28,6 +30,7 @@ fn main() -> std::process::ExitCode {
     let result = match &cli.command {
         Command::Map(a) => commands::map::run(a),
         Command::Demo(a) => commands::demo::run(a),
+        Command::Bench(a) => commands::bench::run(a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

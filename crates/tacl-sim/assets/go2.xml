@@ -7,6 +7,7 @@
 -->
 <mujoco model="go2">
   <compiler angle="radian" autolimits="true"/>
+  <size memory="4M"/>
   <option timestep="0.005" integrator="implicitfast" cone="pyramidal" solver="Newton"
           iterations="4" ls_iterations="10"/>
   <default>

@@ -32,15 +32,18 @@ pub struct SimBench {
     pub raw_physics_steps_per_s: f64,
     /// `physics_steps_per_s / raw_physics_steps_per_s`.
     pub ratio: f64,
-    /// Seconds measured for each of the two parts.
+    /// Seconds of environment stepping measured.
     pub seconds: f64,
 }
 
-/// Runs both parts for `seconds` each. Random actions are uniform in [-1, 1]
-/// (0.25 rad around the default pose); the bare loop applies random torques
-/// of up to 30 % of the limits, new every 4 steps, and restarts each robot
-/// from its spawn state every 1000 steps, so both see robots moving on the
-/// ground with similar contacts.
+/// Runs the environment for about `seconds` of stepping under random actions
+/// (uniform in [-1, 1], i.e. +-0.25 rad around the default pose), in bursts of
+/// 5 policy steps. Before each burst every environment's `MjData` is copied
+/// (not timed); after it the copies replay the torques the environment applied
+/// at every physics step with bare `mj_step` calls (timed). The bare loop
+/// therefore does the same physics from the same states, and the ratio
+/// isolates what the environment adds around `mj_step` (PD, contacts, rewards,
+/// observations, resets, threading).
 pub fn run(
     cfg: EnvConfig,
     map: Arc<HeightMap>,
@@ -54,66 +57,58 @@ pub fn run(
     env.reset(tasks)?;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut actions = vec![0.0f32; envs * NUM_JOINTS];
-    let budget = Duration::from_secs_f64(seconds);
-    let start = Instant::now();
-    let mut steps = 0u64;
-    while start.elapsed() < budget {
-        for a in actions.iter_mut() {
-            *a = rng.random_range(-1.0..1.0);
-        }
-        env.step(&actions, tasks)?;
-        steps += 1;
-    }
-    let env_s = start.elapsed().as_secs_f64();
-    let policy_steps_per_s = (steps * envs as u64) as f64 / env_s;
-    let physics_steps_per_s = policy_steps_per_s * cfg.control.decimation as f64;
-
-    // Bare loop: the same model(s); spawn states from a fresh reset.
     let tm = env.terrain_model();
-    let layout = tm.layout.clone();
-    let mut datas: Vec<(MjData<_>, Vec<f64>, Vec<f64>, ChaCha8Rng)> = (0..envs)
+    let actuators = tm.layout.actuator;
+    let mut copies: Vec<(MjData<_>, Vec<[f64; NUM_JOINTS]>)> = (0..envs)
         .map(|i| {
-            let mut d = MjData::new(tm.models[i % tm.models.len()].clone());
-            let (pos, quat) = env.base_pose(i);
-            d.qpos_mut()[layout.root_qpos..layout.root_qpos + 3].copy_from_slice(&pos);
-            d.qpos_mut()[layout.root_qpos + 3..layout.root_qpos + 7].copy_from_slice(&quat);
-            for j in 0..NUM_JOINTS {
-                d.qpos_mut()[layout.qpos_adr[j]] = cfg.control.default_joint_rad[j];
-            }
-            d.forward();
-            let qpos0 = d.qpos().to_vec();
-            let qvel0 = d.qvel().to_vec();
-            (d, qpos0, qvel0, ChaCha8Rng::seed_from_u64(seed + i as u64))
+            (
+                MjData::new(tm.models[i % tm.models.len()].clone()),
+                Vec::new(),
+            )
         })
         .collect();
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("thread pool");
-    let start = Instant::now();
-    let mut raw_steps = 0u64;
-    let chunk = 200u64;
-    while start.elapsed() < budget {
+    let pool = crate::env::worker_pool(threads)?;
+    let burst = 5u64;
+    let (mut env_time, mut raw_time) = (Duration::ZERO, Duration::ZERO);
+    let (mut steps, mut raw_steps) = (0u64, 0u64);
+    let budget = Duration::from_secs_f64(seconds);
+    while env_time < budget {
+        for (i, (c, _)) in copies.iter_mut().enumerate() {
+            env.data(i).copy_to(c).expect("same model");
+        }
+        env.record_controls(true);
+        let t = Instant::now();
+        for _ in 0..burst {
+            for a in actions.iter_mut() {
+                *a = rng.random_range(-1.0..1.0);
+            }
+            env.step(&actions, tasks)?;
+        }
+        env_time += t.elapsed();
+        steps += burst;
+        for (i, (_, log)) in copies.iter_mut().enumerate() {
+            log.clear();
+            log.extend_from_slice(env.control_log(i));
+            raw_steps += log.len() as u64;
+        }
+        env.record_controls(false);
+        let t = Instant::now();
         pool.install(|| {
-            datas.par_iter_mut().for_each(|(d, qpos0, qvel0, r)| {
-                for k in 0..chunk {
-                    if k % 4 == 0 {
-                        let ctrl = d.ctrl_mut();
-                        for j in 0..NUM_JOINTS {
-                            ctrl[layout.actuator[j]] = 0.3 * layout.torque_limit[j] * r.random_range(-1.0..1.0);
-                        }
+            copies.par_iter_mut().for_each(|(d, log)| {
+                for tau in log.iter() {
+                    let ctrl = d.ctrl_mut();
+                    for j in 0..NUM_JOINTS {
+                        ctrl[actuators[j]] = tau[j];
                     }
                     d.step();
                 }
-                if d.time() > 1000.0 * 0.005 {
-                    d.reset();
-                    d.qpos_mut().copy_from_slice(qpos0);
-                    d.qvel_mut().copy_from_slice(qvel0);
-                    d.forward();
-                }
             });
         });
-        raw_steps += chunk * envs as u64;
+        raw_time += t.elapsed();
     }
-    let raw_s = start.elapsed().as_secs_f64();
-    let raw_physics_steps_per_s = raw_steps as f64 / raw_s;
+    let policy_steps_per_s = (steps * envs as u64) as f64 / env_time.as_secs_f64();
+    let physics_steps_per_s = policy_steps_per_s * cfg.control.decimation as f64;
+    let raw_physics_steps_per_s = raw_steps as f64 / raw_time.as_secs_f64();
     Ok(SimBench {
         envs,
         threads,
@@ -121,6 +116,69 @@ pub fn run(
         physics_steps_per_s,
         raw_physics_steps_per_s,
         ratio: physics_steps_per_s / raw_physics_steps_per_s,
-        seconds,
+        seconds: env_time.as_secs_f64(),
     })
+}
+
+/// Random two-waypoint tasks between traversable cells 1-3 m apart (the
+/// benchmark's workload; the curriculum crate has the real samplers).
+pub struct RandomPairs {
+    map: Arc<HeightMap>,
+    cells: Vec<(usize, usize)>,
+    rng: ChaCha8Rng,
+    next_id: u64,
+}
+
+impl RandomPairs {
+    /// A source on `map`'s traversable cells.
+    pub fn new(map: Arc<HeightMap>, seed: u64) -> Result<Self> {
+        let layers = tacl_terrain::TerrainLayers::compute(
+            &map,
+            &tacl_terrain::TraversabilityConfig::default(),
+        )
+        .map_err(|e| crate::SimError::Terrain(e.to_string()))?;
+        let cells: Vec<(usize, usize)> = (0..map.ny())
+            .flat_map(|iy| (0..map.nx()).map(move |ix| (ix, iy)))
+            .filter(|&(ix, iy)| layers.traversable.get(ix, iy))
+            .collect();
+        if cells.is_empty() {
+            return Err(crate::SimError::Terrain(
+                "no traversable cell for random tasks".into(),
+            ));
+        }
+        Ok(Self {
+            map,
+            cells,
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            next_id: 0,
+        })
+    }
+}
+
+impl TaskSource for RandomPairs {
+    fn next_task(&mut self, _env: usize, task: &mut crate::Task) -> Result<()> {
+        let (ix, iy) = self.cells[self.rng.random_range(0..self.cells.len())];
+        let p0 = self.map.world_of(ix, iy);
+        let mut p1 = p0;
+        for _ in 0..100 {
+            let (a, d) = (
+                self.rng.random_range(0.0..std::f32::consts::TAU),
+                self.rng.random_range(1.0..3.0f32),
+            );
+            let q = [p0[0] + d * a.cos(), p0[1] + d * a.sin()];
+            if self.map.contains(q[0], q[1]) {
+                p1 = q;
+                break;
+            }
+        }
+        if p1 == p0 {
+            p1 = [p0[0] + 0.5 * self.map.cell_m(), p0[1]];
+        }
+        task.id = self.next_id;
+        self.next_id += 1;
+        task.level = None;
+        task.waypoints_m.clear();
+        task.waypoints_m.extend_from_slice(&[p0, p1]);
+        Ok(())
+    }
 }

@@ -59,7 +59,9 @@ impl Default for ControlConfig {
             decimation: 4,
             dt_s: 0.005,
             // Extreme Parkour's A1 defaults, which suit the Go2's ranges too.
-            default_joint_rad: [-0.1, 0.8, -1.5, 0.1, 0.8, -1.5, -0.1, 1.0, -1.5, 0.1, 1.0, -1.5],
+            default_joint_rad: [
+                -0.1, 0.8, -1.5, 0.1, 0.8, -1.5, -0.1, 1.0, -1.5, 0.1, 1.0, -1.5,
+            ],
             action_delay_steps: 0,
         }
     }
@@ -295,7 +297,9 @@ pub struct SegmentConfig {
 
 impl Default for SegmentConfig {
     fn default() -> Self {
-        Self { time_tolerance_s: 1.0 }
+        Self {
+            time_tolerance_s: 1.0,
+        }
     }
 }
 
@@ -312,7 +316,12 @@ fn check(field: &str, ok: bool, range: &str, v: impl std::fmt::Display) -> Resul
 
 fn check_pair(field: &str, r: [f64; 2], lo: f64, hi: f64) -> Result<()> {
     let ok = r[0].is_finite() && r[1].is_finite() && lo <= r[0] && r[0] <= r[1] && r[1] <= hi;
-    check(field, ok, &format!("lo <= hi within [{lo}, {hi}]"), format!("[{}, {}]", r[0], r[1]))
+    check(
+        field,
+        ok,
+        &format!("lo <= hi within [{lo}, {hi}]"),
+        format!("[{}, {}]", r[0], r[1]),
+    )
 }
 
 impl EnvConfig {
@@ -335,35 +344,135 @@ impl EnvConfig {
         let c = &self.control;
         check("control.kp", c.kp > 0.0 && c.kp <= 500.0, "(0, 500]", c.kp)?;
         check("control.kd", (0.0..=50.0).contains(&c.kd), "[0, 50]", c.kd)?;
-        check("control.action_scale", c.action_scale > 0.0 && c.action_scale <= 2.0, "(0, 2]", c.action_scale)?;
-        check("control.clip_actions", c.clip_actions > 0.0 && c.clip_actions <= 100.0, "(0, 100]", c.clip_actions)?;
-        check("control.decimation", (1..=50).contains(&c.decimation), "[1, 50]", c.decimation)?;
-        check("control.dt_s", c.dt_s > 0.0 && c.dt_s <= 0.05, "(0, 0.05]", c.dt_s)?;
-        check("control.action_delay_steps", c.action_delay_steps <= 7, "[0, 7]", c.action_delay_steps)?;
+        check(
+            "control.action_scale",
+            c.action_scale > 0.0 && c.action_scale <= 2.0,
+            "(0, 2]",
+            c.action_scale,
+        )?;
+        check(
+            "control.clip_actions",
+            c.clip_actions > 0.0 && c.clip_actions <= 100.0,
+            "(0, 100]",
+            c.clip_actions,
+        )?;
+        check(
+            "control.decimation",
+            (1..=50).contains(&c.decimation),
+            "[1, 50]",
+            c.decimation,
+        )?;
+        check(
+            "control.dt_s",
+            c.dt_s > 0.0 && c.dt_s <= 0.05,
+            "(0, 0.05]",
+            c.dt_s,
+        )?;
+        check(
+            "control.action_delay_steps",
+            c.action_delay_steps <= 7,
+            "[0, 7]",
+            c.action_delay_steps,
+        )?;
         let e = &self.episode;
-        check("episode.episode_length_s", e.episode_length_s > 0.0 && e.episode_length_s <= 3600.0, "(0, 3600]", e.episode_length_s)?;
-        check("episode.spawn_height_m", e.spawn_height_m > 0.0 && e.spawn_height_m <= 2.0, "(0, 2]", e.spawn_height_m)?;
-        check_pair("episode.reset_joint_offset_rad", e.reset_joint_offset_rad, -3.2, 3.2)?;
+        check(
+            "episode.episode_length_s",
+            e.episode_length_s > 0.0 && e.episode_length_s <= 3600.0,
+            "(0, 3600]",
+            e.episode_length_s,
+        )?;
+        check(
+            "episode.spawn_height_m",
+            e.spawn_height_m > 0.0 && e.spawn_height_m <= 2.0,
+            "(0, 2]",
+            e.spawn_height_m,
+        )?;
+        check_pair(
+            "episode.reset_joint_offset_rad",
+            e.reset_joint_offset_rad,
+            -3.2,
+            3.2,
+        )?;
         check_pair("episode.lin_vel_x_mps", e.lin_vel_x_mps, 0.05, 5.0)?;
-        check("episode.command_resample_s", e.command_resample_s > 0.0 && e.command_resample_s <= 3600.0, "(0, 3600]", e.command_resample_s)?;
+        check(
+            "episode.command_resample_s",
+            e.command_resample_s > 0.0 && e.command_resample_s <= 3600.0,
+            "(0, 3600]",
+            e.command_resample_s,
+        )?;
         let g = &self.goals;
-        check("goals.reach_radius_m", g.reach_radius_m > 0.0 && g.reach_radius_m <= 5.0, "(0, 5]", g.reach_radius_m)?;
-        check("goals.reach_delay_steps", g.reach_delay_steps <= 1000, "[0, 1000]", g.reach_delay_steps)?;
-        check("goals.refresh_steps", (1..=100).contains(&g.refresh_steps), "[1, 100]", g.refresh_steps)?;
+        check(
+            "goals.reach_radius_m",
+            g.reach_radius_m > 0.0 && g.reach_radius_m <= 5.0,
+            "(0, 5]",
+            g.reach_radius_m,
+        )?;
+        check(
+            "goals.reach_delay_steps",
+            g.reach_delay_steps <= 1000,
+            "[0, 1000]",
+            g.reach_delay_steps,
+        )?;
+        check(
+            "goals.refresh_steps",
+            (1..=100).contains(&g.refresh_steps),
+            "[1, 100]",
+            g.refresh_steps,
+        )?;
         let t = &self.termination;
-        check("termination.max_roll_rad", t.max_roll_rad > 0.0 && t.max_roll_rad <= 3.2, "(0, 3.2]", t.max_roll_rad)?;
-        check("termination.max_pitch_rad", t.max_pitch_rad > 0.0 && t.max_pitch_rad <= 3.2, "(0, 3.2]", t.max_pitch_rad)?;
-        check("termination.fall_depth_m", t.fall_depth_m > 0.0 && t.fall_depth_m <= 10.0, "(0, 10]", t.fall_depth_m)?;
+        check(
+            "termination.max_roll_rad",
+            t.max_roll_rad > 0.0 && t.max_roll_rad <= 3.2,
+            "(0, 3.2]",
+            t.max_roll_rad,
+        )?;
+        check(
+            "termination.max_pitch_rad",
+            t.max_pitch_rad > 0.0 && t.max_pitch_rad <= 3.2,
+            "(0, 3.2]",
+            t.max_pitch_rad,
+        )?;
+        check(
+            "termination.fall_depth_m",
+            t.fall_depth_m > 0.0 && t.fall_depth_m <= 10.0,
+            "(0, 10]",
+            t.fall_depth_m,
+        )?;
         let r = &self.randomization;
         check_pair("randomization.friction_range", r.friction_range, 0.0, 10.0)?;
         check_pair("randomization.added_mass_kg", r.added_mass_kg, -5.0, 20.0)?;
         check_pair("randomization.com_offset_m", r.com_offset_m, -0.5, 0.5)?;
-        check_pair("randomization.motor_strength_range", r.motor_strength_range, 0.0, 5.0)?;
-        check("randomization.push_interval_s", r.push_interval_s > 0.0, "(0, inf)", r.push_interval_s)?;
-        check("randomization.push_max_vel_mps", (0.0..=10.0).contains(&r.push_max_vel_mps), "[0, 10]", r.push_max_vel_mps)?;
-        check("randomization.model_buckets", (1..=256).contains(&r.model_buckets), "[1, 256]", r.model_buckets)?;
+        check_pair(
+            "randomization.motor_strength_range",
+            r.motor_strength_range,
+            0.0,
+            5.0,
+        )?;
+        check(
+            "randomization.push_interval_s",
+            r.push_interval_s > 0.0,
+            "(0, inf)",
+            r.push_interval_s,
+        )?;
+        check(
+            "randomization.push_max_vel_mps",
+            (0.0..=10.0).contains(&r.push_max_vel_mps),
+            "[0, 10]",
+            r.push_max_vel_mps,
+        )?;
+        check(
+            "randomization.model_buckets",
+            (1..=256).contains(&r.model_buckets),
+            "[1, 256]",
+            r.model_buckets,
+        )?;
         let s = &self.segments;
-        check("segments.time_tolerance_s", (0.0..=60.0).contains(&s.time_tolerance_s), "[0, 60]", s.time_tolerance_s)?;
+        check(
+            "segments.time_tolerance_s",
+            (0.0..=60.0).contains(&s.time_tolerance_s),
+            "[0, 60]",
+            s.time_tolerance_s,
+        )?;
         Ok(())
     }
 

@@ -118,6 +118,8 @@ struct EnvState {
     time_out: bool,
     seg_out: Vec<SegmentOutcome>,
     finished: Option<EpisodeInfo>,
+    // Torques of every physics step, kept only while recording (benchmark).
+    ctrl_log: Vec<[f64; NUM_JOINTS]>,
 }
 
 /// Read-only context of a step, shared by all threads.
@@ -135,6 +137,7 @@ struct Shared<'a> {
     push_now: bool,
     refresh_now: bool,
     delay: usize,
+    record: bool,
 }
 
 /// N environments on one terrain.
@@ -153,6 +156,7 @@ pub struct VecEnv {
     pool: rayon::ThreadPool,
     global_step: u64,
     action_delay: usize,
+    record_controls: bool,
 }
 
 impl VecEnv {
@@ -179,7 +183,9 @@ impl VecEnv {
         let envs = (0..num_envs)
             .map(|i| {
                 let bucket = i % model.models.len();
-                let mut env_rng = ChaCha8Rng::seed_from_u64(seed ^ (0x5EED_0000_0000 + i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+                let mut env_rng = ChaCha8Rng::seed_from_u64(
+                    seed ^ (0x5EED_0000_0000 + i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15),
+                );
                 let mut kp_factor = [1.0; NUM_JOINTS];
                 let mut kd_factor = [1.0; NUM_JOINTS];
                 if dr.motor_strength {
@@ -225,13 +231,11 @@ impl VecEnv {
                     time_out: false,
                     seg_out: Vec::with_capacity(4),
                     finished: None,
+                    ctrl_log: Vec::new(),
                 }
             })
             .collect();
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(num_threads)
-            .build()
-            .map_err(|e| SimError::Shape(format!("cannot start {num_threads} threads: {e}")))?;
+        let pool = worker_pool(num_threads)?;
         let action_delay = cfg.control.action_delay_steps;
         Ok(Self {
             cfg,
@@ -248,6 +252,7 @@ impl VecEnv {
             pool,
             global_step: 0,
             action_delay,
+            record_controls: false,
         })
     }
 
@@ -316,13 +321,23 @@ impl VecEnv {
     pub fn base_pose(&self, i: usize) -> ([f64; 3], [f64; 4]) {
         let r = self.model.layout.root_qpos;
         let q = self.envs[i].data.qpos();
-        ([q[r], q[r + 1], q[r + 2]], [q[r + 3], q[r + 4], q[r + 5], q[r + 6]])
+        (
+            [q[r], q[r + 1], q[r + 2]],
+            [q[r + 3], q[r + 4], q[r + 5], q[r + 6]],
+        )
     }
 
     /// Overwrites the base state of environment `i`: position, orientation
     /// (w, x, y, z), linear velocity (world) and angular velocity (body). For
     /// tests and scripted motions; the next step simulates from there.
-    pub fn set_base_state(&mut self, i: usize, pos: [f64; 3], quat: [f64; 4], lin_vel: [f64; 3], ang_vel: [f64; 3]) {
+    pub fn set_base_state(
+        &mut self,
+        i: usize,
+        pos: [f64; 3],
+        quat: [f64; 4],
+        lin_vel: [f64; 3],
+        ang_vel: [f64; 3],
+    ) {
         let (r, d) = (self.model.layout.root_qpos, self.model.layout.root_dof);
         let data = &mut self.envs[i].data;
         data.qpos_mut()[r..r + 3].copy_from_slice(&pos);
@@ -330,6 +345,25 @@ impl VecEnv {
         data.qvel_mut()[d..d + 3].copy_from_slice(&lin_vel);
         data.qvel_mut()[d + 3..d + 6].copy_from_slice(&ang_vel);
         data.forward();
+    }
+
+    /// The MuJoCo data of environment `i` (read-only; benchmarks, inspection).
+    pub fn data(&self, i: usize) -> &MjData<Arc<MjModel>> {
+        &self.envs[i].data
+    }
+
+    /// Keeps (or stops keeping) the torques of every physics step, per
+    /// environment, so a benchmark can replay them with bare `mj_step` calls.
+    pub fn record_controls(&mut self, on: bool) {
+        self.record_controls = on;
+        for e in &mut self.envs {
+            e.ctrl_log.clear();
+        }
+    }
+
+    /// Torques recorded for environment `i` since the last [`Self::record_controls`].
+    pub fn control_log(&self, i: usize) -> &[[f64; NUM_JOINTS]] {
+        &self.envs[i].ctrl_log
     }
 
     /// Commanded forward speed of environment `i`, m/s.
@@ -354,6 +388,7 @@ impl VecEnv {
             push_now: false,
             refresh_now: true,
             delay: self.action_delay,
+            record: false,
         };
         for (e, o) in self.envs.iter_mut().zip(self.obs.chunks_mut(N_OBS)) {
             e.observe(&sh, o, false);
@@ -381,7 +416,9 @@ impl VecEnv {
         }
         self.global_step += 1;
         let rd = &self.cfg.randomization;
-        let push_every = (rd.push_interval_s / self.cfg.policy_dt_s()).ceil().max(1.0) as u64;
+        let push_every = (rd.push_interval_s / self.cfg.policy_dt_s())
+            .ceil()
+            .max(1.0) as u64;
         let sh = Shared {
             cfg: &self.cfg,
             layout: &self.model.layout,
@@ -392,10 +429,15 @@ impl VecEnv {
             scales: rewards::scaled(&self.cfg.rewards, self.cfg.policy_dt_s()),
             dt_s: self.cfg.policy_dt_s(),
             max_steps: self.cfg.max_episode_steps(),
-            resample_steps: (self.cfg.episode.command_resample_s / self.cfg.policy_dt_s()).round().max(1.0) as u32,
-            push_now: rd.push && self.global_step % push_every == 0,
-            refresh_now: self.global_step % self.cfg.goals.refresh_steps as u64 == 0,
+            resample_steps: (self.cfg.episode.command_resample_s / self.cfg.policy_dt_s())
+                .round()
+                .max(1.0) as u32,
+            push_now: rd.push && self.global_step.is_multiple_of(push_every),
+            refresh_now: self
+                .global_step
+                .is_multiple_of(self.cfg.goals.refresh_steps as u64),
             delay: self.action_delay,
+            record: self.record_controls,
         };
         let envs = &mut self.envs;
         self.pool.install(|| {
@@ -443,26 +485,46 @@ impl VecEnv {
             max_steps: self.cfg.max_episode_steps(),
             resample_steps: 1,
             push_now: false,
-            refresh_now: self.global_step % self.cfg.goals.refresh_steps as u64 == 0,
+            refresh_now: self
+                .global_step
+                .is_multiple_of(self.cfg.goals.refresh_steps as u64),
             delay: self.action_delay,
+            record: false,
         };
         let envs = &mut self.envs;
         let obs = &mut self.obs;
         self.pool.install(|| {
-            envs.par_iter_mut().zip(obs.par_chunks_mut(N_OBS)).for_each(|(e, o)| {
-                if e.done {
-                    e.reset(&sh);
-                }
-                e.observe(&sh, o, true);
-            });
+            envs.par_iter_mut()
+                .zip(obs.par_chunks_mut(N_OBS))
+                .for_each(|(e, o)| {
+                    if e.done {
+                        e.reset(&sh);
+                    }
+                    e.observe(&sh, o, true);
+                });
         });
     }
 }
 
+/// A pool of `n` worker threads. (Pinning workers to cores was measured and
+/// made 2 threads slower here: the calling thread's sequential work then
+/// competes with a pinned worker.)
+pub fn worker_pool(n: usize) -> Result<rayon::ThreadPool> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(n)
+        .build()
+        .map_err(|e| SimError::Shape(format!("cannot start {n} threads: {e}")))
+}
+
+// Joint loops index several per-joint arrays at once; a range reads best.
+#[allow(clippy::needless_range_loop)]
 impl EnvState {
     fn joint_state(&self, l: &Layout) -> ([f64; NUM_JOINTS], [f64; NUM_JOINTS]) {
         let (qp, qv) = (self.data.qpos(), self.data.qvel());
-        (std::array::from_fn(|j| qp[l.qpos_adr[j]]), std::array::from_fn(|j| qv[l.dof_adr[j]]))
+        (
+            std::array::from_fn(|j| qp[l.qpos_adr[j]]),
+            std::array::from_fn(|j| qv[l.dof_adr[j]]),
+        )
     }
 
     fn base(&self, l: &Layout) -> ([f64; 3], [f64; 4], [f64; 3], [f64; 3]) {
@@ -528,16 +590,21 @@ impl EnvState {
         let (_, dof_vel_before) = self.joint_state(l);
         self.dof_vel_prev = dof_vel_before;
         self.last_torques = self.torques;
-        let target: [f64; NUM_JOINTS] = std::array::from_fn(|j| c.default_joint_rad[j] + c.action_scale * self.action[j]);
+        let target: [f64; NUM_JOINTS] =
+            std::array::from_fn(|j| c.default_joint_rad[j] + c.action_scale * self.action[j]);
         for _ in 0..c.decimation {
             let (q, qd) = self.joint_state(l);
             for j in 0..NUM_JOINTS {
-                let tau = self.kp_factor[j] * c.kp * (target[j] - q[j]) - self.kd_factor[j] * c.kd * qd[j];
+                let tau = self.kp_factor[j] * c.kp * (target[j] - q[j])
+                    - self.kd_factor[j] * c.kd * qd[j];
                 self.torques[j] = tau.clamp(-l.torque_limit[j], l.torque_limit[j]);
             }
             let ctrl = self.data.ctrl_mut();
             for j in 0..NUM_JOINTS {
                 ctrl[l.actuator[j]] = self.torques[j];
+            }
+            if sh.record {
+                self.ctrl_log.push(self.torques);
             }
             self.data.step();
         }
@@ -548,7 +615,11 @@ impl EnvState {
         let mut penalised_hit = 0u32;
         for (ci, con) in self.data.contact().iter().enumerate() {
             let (g1, g2) = (con.geom[0] as usize, con.geom[1] as usize);
-            let (robot_geom, sign) = if g1 == l.terrain_geom { (g2, 1.0) } else { (g1, -1.0) };
+            let (robot_geom, sign) = if g1 == l.terrain_geom {
+                (g2, 1.0)
+            } else {
+                (g1, -1.0)
+            };
             let f = self.data.contact_force(ci);
             let fr = &con.frame;
             let fw = [
@@ -561,7 +632,9 @@ impl EnvState {
                 for k in 0..3 {
                     foot_force[foot as usize][k] += fw[k];
                 }
-            } else if l.geom_penalised[robot_geom] >= 0 && (fw[0] * fw[0] + fw[1] * fw[1] + fw[2] * fw[2]).sqrt() > 0.1 {
+            } else if l.geom_penalised[robot_geom] >= 0
+                && (fw[0] * fw[0] + fw[1] * fw[1] + fw[2] * fw[2]).sqrt() > 0.1
+            {
                 penalised_hit |= 1 << l.geom_penalised[robot_geom];
             }
         }
@@ -597,7 +670,16 @@ impl EnvState {
             let ok = elapsed <= self.seg_limit_s;
             let idx = self.goal_idx;
             self.goal_idx = prev_goal;
-            self.label(env, sh, ok, if ok { SegmentEnd::Reached } else { SegmentEnd::Timeout });
+            self.label(
+                env,
+                sh,
+                ok,
+                if ok {
+                    SegmentEnd::Reached
+                } else {
+                    SegmentEnd::Timeout
+                },
+            );
             self.goal_idx = idx;
             if self.goal_idx < num_goals {
                 self.seg_start_step = self.episode_step;
@@ -622,7 +704,7 @@ impl EnvState {
         }
 
         // Commands and pushes.
-        if self.episode_step % sh.resample_steps == 0 {
+        if self.episode_step.is_multiple_of(sh.resample_steps) {
             let [lo, hi] = sh.cfg.episode.lin_vel_x_mps;
             self.vx_cmd = self.rng.random_range(lo..=hi);
         }
@@ -638,7 +720,12 @@ impl EnvState {
 
         // Terminations.
         let t = &sh.cfg.termination;
-        let fell = roll.abs() > t.max_roll_rad || pitch.abs() > t.max_pitch_rad || pos[2] < sh.ground_m - t.fall_depth_m;
+        // A diverged simulation (MuJoCo resets NaN states itself) counts as a fall.
+        let diverged = !(pos[2].is_finite() && quat[0].is_finite());
+        let fell = diverged
+            || roll.abs() > t.max_roll_rad
+            || pitch.abs() > t.max_pitch_rad
+            || pos[2] < sh.ground_m - t.fall_depth_m;
         let completed = self.goal_idx >= num_goals;
         let timed_out = self.episode_step > sh.max_steps;
         self.done = fell || completed || timed_out;
@@ -654,7 +741,11 @@ impl EnvState {
         st.ang_vel_body = ang_b;
         st.projected_gravity = world_to_body(&rot, [0.0, 0.0, -1.0]);
         st.vx_cmd = self.vx_cmd;
-        st.yaw_error = if sh.cfg.goals.wrap_yaw { wrap_pi(target_yaw - yaw) } else { target_yaw - yaw };
+        st.yaw_error = if sh.cfg.goals.wrap_yaw {
+            wrap_pi(target_yaw - yaw)
+        } else {
+            target_yaw - yaw
+        };
         for j in 0..NUM_JOINTS {
             st.dof_err[j] = q[j] - sh.cfg.control.default_joint_rad[j];
         }
@@ -667,10 +758,18 @@ impl EnvState {
         st.collisions = penalised_hit.count_ones();
         st.stumble = stumble;
         st.feet_on_edge = feet_on_edge;
-        st.edge_penalty_on = self.task.level.is_none_or(|lv| lv > sh.cfg.rewards.feet_edge_min_level);
+        st.edge_penalty_on = self
+            .task
+            .level
+            .is_none_or(|lv| lv > sh.cfg.rewards.feet_edge_min_level);
         st.flat_class = false;
         st.dt_s = sh.dt_s;
-        let r = rewards::evaluate(st, &sh.scales, sh.cfg.rewards.only_positive_rewards, &mut self.step_terms);
+        let r = rewards::evaluate(
+            st,
+            &sh.scales,
+            sh.cfg.rewards.only_positive_rewards,
+            &mut self.step_terms,
+        );
         self.reward = r as f32;
         self.ep_return += r;
         for k in 0..NUM_TERMS {
@@ -679,7 +778,16 @@ impl EnvState {
 
         if self.done {
             if !completed {
-                self.label(env, sh, false, if fell { SegmentEnd::Fall } else { SegmentEnd::EpisodeEnd });
+                self.label(
+                    env,
+                    sh,
+                    false,
+                    if fell {
+                        SegmentEnd::Fall
+                    } else {
+                        SegmentEnd::EpisodeEnd
+                    },
+                );
             }
             self.finished = Some(EpisodeInfo {
                 env,
@@ -727,7 +835,12 @@ impl EnvState {
         }
         let [lo, hi] = e.reset_joint_offset_rad;
         for j in 0..NUM_JOINTS {
-            let mut a = c.default_joint_rad[j] + if hi > lo { self.rng.random_range(lo..hi) } else { lo };
+            let mut a = c.default_joint_rad[j]
+                + if hi > lo {
+                    self.rng.random_range(lo..hi)
+                } else {
+                    lo
+                };
             if e.clamp_reset_to_joint_range {
                 let [jl, jh] = l.joint_range[j];
                 a = a.clamp(jl, jh);
@@ -839,7 +952,8 @@ impl EnvState {
             pl[17 + j] = (self.kd_factor[j] - 1.0) as f32;
         }
         for (h, frame) in self.history.iter().enumerate() {
-            o[obs::HISTORY_START + h * N_PROPRIO..obs::HISTORY_START + (h + 1) * N_PROPRIO].copy_from_slice(frame);
+            o[obs::HISTORY_START + h * N_PROPRIO..obs::HISTORY_START + (h + 1) * N_PROPRIO]
+                .copy_from_slice(frame);
         }
         for v in o.iter_mut() {
             *v = v.clamp(-obs::CLIP_OBS, obs::CLIP_OBS);

@@ -20,7 +20,8 @@ pub const N_PRIV_LATENT: usize = 29;
 /// History length in frames.
 pub const HISTORY_LEN: usize = 10;
 /// Full observation size.
-pub const N_OBS: usize = N_PROPRIO + N_SCAN + N_PRIV_EXPLICIT + N_PRIV_LATENT + HISTORY_LEN * N_PROPRIO;
+pub const N_OBS: usize =
+    N_PROPRIO + N_SCAN + N_PRIV_EXPLICIT + N_PRIV_LATENT + HISTORY_LEN * N_PROPRIO;
 
 /// Start of the height scan.
 pub const SCAN_START: usize = N_PROPRIO;
@@ -67,9 +68,13 @@ pub const LIN_VEL_SCALE: f32 = 2.0;
 pub const CLIP_OBS: f32 = 100.0;
 
 /// Height-scan points along the base's x axis, m.
-pub const SCAN_X_M: [f32; 12] = [-0.45, -0.30, -0.15, 0.0, 0.15, 0.30, 0.45, 0.60, 0.75, 0.90, 1.05, 1.20];
+pub const SCAN_X_M: [f32; 12] = [
+    -0.45, -0.30, -0.15, 0.0, 0.15, 0.30, 0.45, 0.60, 0.75, 0.90, 1.05, 1.20,
+];
 /// Height-scan points along the base's y axis, m.
-pub const SCAN_Y_M: [f32; 11] = [-0.75, -0.60, -0.45, -0.30, -0.15, 0.0, 0.15, 0.30, 0.45, 0.60, 0.75];
+pub const SCAN_Y_M: [f32; 11] = [
+    -0.75, -0.60, -0.45, -0.30, -0.15, 0.0, 0.15, 0.30, 0.45, 0.60, 0.75,
+];
 
 /// Names of the observation slices with their start and length (ONNX metadata, docs).
 pub fn layout() -> [(&'static str, usize, usize); 5] {

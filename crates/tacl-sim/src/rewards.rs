@@ -71,19 +71,36 @@ fn ang_vel_xy(s: &StepState) -> f64 {
     sq(&s.ang_vel_body[..2])
 }
 fn orientation(s: &StepState) -> f64 {
-    if s.flat_class { sq(&s.projected_gravity[..2]) } else { 0.0 }
+    if s.flat_class {
+        sq(&s.projected_gravity[..2])
+    } else {
+        0.0
+    }
 }
 fn dof_acc(s: &StepState) -> f64 {
-    s.last_dof_vel.iter().zip(&s.dof_vel).map(|(a, b)| ((a - b) / s.dt_s).powi(2)).sum()
+    s.last_dof_vel
+        .iter()
+        .zip(&s.dof_vel)
+        .map(|(a, b)| ((a - b) / s.dt_s).powi(2))
+        .sum()
 }
 fn collision(s: &StepState) -> f64 {
     s.collisions as f64
 }
 fn action_rate(s: &StepState) -> f64 {
-    s.last_action.iter().zip(&s.action).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt()
+    s.last_action
+        .iter()
+        .zip(&s.action)
+        .map(|(a, b)| (a - b).powi(2))
+        .sum::<f64>()
+        .sqrt()
 }
 fn delta_torques(s: &StepState) -> f64 {
-    s.torques.iter().zip(&s.last_torques).map(|(a, b)| (a - b).powi(2)).sum()
+    s.torques
+        .iter()
+        .zip(&s.last_torques)
+        .map(|(a, b)| (a - b).powi(2))
+        .sum()
 }
 fn torques(s: &StepState) -> f64 {
     sq(&s.torques)
@@ -98,7 +115,11 @@ fn feet_stumble(s: &StepState) -> f64 {
     s.stumble as u8 as f64
 }
 fn feet_edge(s: &StepState) -> f64 {
-    if s.edge_penalty_on { s.feet_on_edge as f64 } else { 0.0 }
+    if s.edge_penalty_on {
+        s.feet_on_edge as f64
+    } else {
+        0.0
+    }
 }
 
 /// Every term, in the reference's order.
@@ -145,10 +166,19 @@ pub fn scaled(cfg: &RewardConfig, dt_s: f64) -> [f64; NUM_TERMS] {
 
 /// Evaluates every term: writes the scaled values into `out` and returns the
 /// total (clipped at 0 when `only_positive`).
-pub fn evaluate(s: &StepState, scales: &[f64; NUM_TERMS], only_positive: bool, out: &mut [f64; NUM_TERMS]) -> f64 {
+pub fn evaluate(
+    s: &StepState,
+    scales: &[f64; NUM_TERMS],
+    only_positive: bool,
+    out: &mut [f64; NUM_TERMS],
+) -> f64 {
     let mut total = 0.0;
     for (k, (_, f)) in TERMS.iter().enumerate() {
-        out[k] = if scales[k] == 0.0 { 0.0 } else { scales[k] * f(s) };
+        out[k] = if scales[k] == 0.0 {
+            0.0
+        } else {
+            scales[k] * f(s)
+        };
         total += out[k];
     }
     if only_positive { total.max(0.0) } else { total }
@@ -173,7 +203,14 @@ mod tests {
             ..s.clone()
         };
         assert!(tracking_goal_vel(&back) < -0.99);
-        assert!((tracking_yaw(&StepState { yaw_error: -1.0, ..s }) - (-1.0f64).exp()).abs() < 1e-12);
+        assert!(
+            (tracking_yaw(&StepState {
+                yaw_error: -1.0,
+                ..s
+            }) - (-1.0f64).exp())
+            .abs()
+                < 1e-12
+        );
     }
 
     #[test]
@@ -191,6 +228,10 @@ mod tests {
         assert_eq!(evaluate(&s, &scales, true, &mut out), 0.0);
         let raw = evaluate(&s, &scales, false, &mut out);
         assert!(raw < 0.0);
-        assert!((out[6] - (-10.0 * 0.02 * 3.0)).abs() < 1e-12, "collision term {}", out[6]);
+        assert!(
+            (out[6] - (-10.0 * 0.02 * 3.0)).abs() < 1e-12,
+            "collision term {}",
+            out[6]
+        );
     }
 }

@@ -195,8 +195,14 @@ fn resolve_layout(model: &MjModel, source: &str) -> Result<Layout> {
     if let Some(i) = actuator.iter().position(|&a| a == usize::MAX) {
         return Err(err(format!("no actuator drives joint `{}`", joint_name(i))));
     }
-    if let Some(i) = torque_limit.iter().position(|&t| !(t > 0.0 && t.is_finite())) {
-        return Err(err(format!("actuator of `{}` needs a ctrlrange (its torque limit)", joint_name(i))));
+    if let Some(i) = torque_limit
+        .iter()
+        .position(|&t| !(t > 0.0 && t.is_finite()))
+    {
+        return Err(err(format!(
+            "actuator of `{}` needs a ctrlrange (its torque limit)",
+            joint_name(i)
+        )));
     }
     let mut foot_geom = [0; 4];
     for (k, g) in foot_geom.iter_mut().enumerate() {
@@ -209,7 +215,10 @@ fn resolve_layout(model: &MjModel, source: &str) -> Result<Layout> {
         .name_to_id(MjtObjBase::mjOBJ_BODY, "base")
         .ok_or_else(|| err("body `base` not found".into()))?;
     let root_joint = (0..model.ffi().njnt as usize)
-        .find(|&j| model.jnt_bodyid()[j] as usize == base_body && model.jnt_type()[j] == mujoco_rs::prelude::MjtJoint::mjJNT_FREE)
+        .find(|&j| {
+            model.jnt_bodyid()[j] as usize == base_body
+                && model.jnt_type()[j] == mujoco_rs::prelude::MjtJoint::mjJNT_FREE
+        })
         .ok_or_else(|| err("body `base` has no free joint".into()))?;
     let terrain_geom = model
         .name_to_id(MjtObjBase::mjOBJ_GEOM, TERRAIN_GEOM)
@@ -220,7 +229,9 @@ fn resolve_layout(model: &MjModel, source: &str) -> Result<Layout> {
     let mut penalised_index = vec![-1i8; nbody];
     let mut num_penalised = 0;
     for (b, slot) in penalised_index.iter_mut().enumerate() {
-        let name = model.id_to_name(MjtObjBase::mjOBJ_BODY, b).unwrap_or_default();
+        let name = model
+            .id_to_name(MjtObjBase::mjOBJ_BODY, b)
+            .unwrap_or_default();
         if b == base_body || name.contains("thigh") || name.contains("calf") {
             *slot = num_penalised as i8;
             num_penalised += 1;
@@ -258,7 +269,12 @@ fn resolve_layout(model: &MjModel, source: &str) -> Result<Layout> {
 
 impl TerrainModel {
     /// Compiles `robot` on `map` and makes the randomisation buckets.
-    pub fn build(robot: &RobotSpec, map: &HeightMap, dr: &RandomizationConfig, rng: &mut impl Rng) -> Result<Self> {
+    pub fn build(
+        robot: &RobotSpec,
+        map: &HeightMap,
+        dr: &RandomizationConfig,
+        rng: &mut impl Rng,
+    ) -> Result<Self> {
         if map.nx() * map.ny() > MAX_TERRAIN_SAMPLES {
             return Err(SimError::Terrain(format!(
                 "{} x {} samples is more than the {MAX_TERRAIN_SAMPLES} a MuJoCo height field takes here",
@@ -268,11 +284,15 @@ impl TerrainModel {
         }
         let [ex, ey] = map.extent_m();
         if ex < 1.0 || ey < 1.0 {
-            return Err(SimError::Terrain(format!("map of {ex} m x {ey} m is smaller than 1 m x 1 m")));
+            return Err(SimError::Terrain(format!(
+                "map of {ex} m x {ey} m is smaller than 1 m x 1 m"
+            )));
         }
         let (lo, hi) = map.range_m();
         if hi - lo > 100.0 {
-            return Err(SimError::Terrain(format!("height range {lo}..{hi} m spans more than 100 m")));
+            return Err(SimError::Terrain(format!(
+                "height range {lo}..{hi} m spans more than 100 m"
+            )));
         }
         let (xml, lo, elev) = terrain_xml(&robot.mjcf, map).map_err(|e| match e {
             SimError::Model { reason, .. } => SimError::Model {

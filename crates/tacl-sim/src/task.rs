@@ -21,9 +21,18 @@ impl Task {
     /// Checks the trajectory against the map: at least 2 finite waypoints, all
     /// on the map.
     pub fn validate(&self, map: &HeightMap, env: usize) -> Result<()> {
-        let bad = |reason: String| Err(SimError::Task { id: self.id, env, reason });
+        let bad = |reason: String| {
+            Err(SimError::Task {
+                id: self.id,
+                env,
+                reason,
+            })
+        };
         if self.waypoints_m.len() < 2 {
-            return bad(format!("{} waypoints; at least 2 are needed", self.waypoints_m.len()));
+            return bad(format!(
+                "{} waypoints; at least 2 are needed",
+                self.waypoints_m.len()
+            ));
         }
         for (i, p) in self.waypoints_m.iter().enumerate() {
             if !(p[0].is_finite() && p[1].is_finite()) {

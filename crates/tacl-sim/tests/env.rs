@@ -15,8 +15,10 @@ fn flat_map() -> Arc<HeightMap> {
 
 /// No randomisation, no reset noise, fixed command.
 fn quiet_cfg() -> EnvConfig {
-    let mut cfg = EnvConfig::default();
-    cfg.randomization = RandomizationConfig::off();
+    let mut cfg = EnvConfig {
+        randomization: RandomizationConfig::off(),
+        ..Default::default()
+    };
     cfg.episode.reset_joint_offset_rad = [0.0, 0.0];
     cfg.episode.lin_vel_x_mps = [0.5, 0.5];
     cfg
@@ -43,9 +45,7 @@ fn plane_standing_height(steps: usize) -> f64 {
     let cfg = EnvConfig::default();
     let q0 = cfg.control.default_joint_rad;
     d.qpos_mut()[2] = 0.42;
-    for j in 0..NUM_JOINTS {
-        d.qpos_mut()[7 + j] = q0[j];
-    }
+    d.qpos_mut()[7..7 + NUM_JOINTS].copy_from_slice(&q0);
     d.forward();
     let lim = [23.7, 23.7, 45.43];
     for _ in 0..steps * 4 {
@@ -71,10 +71,20 @@ fn go2_stands_for_10_s_on_a_flat_height_field_as_on_a_plane() {
     let (pos, quat) = env.base_pose(0);
     let [roll, pitch, _] = tacl_sim::math::rpy(quat);
     assert!((0.24..0.36).contains(&pos[2]), "base height {}", pos[2]);
-    assert!(roll.abs() < 0.1 && pitch.abs() < 0.1, "roll {roll} pitch {pitch}");
-    assert!((pos[0] - 2.0).abs() < 0.1 && (pos[1] - 4.0).abs() < 0.1, "drifted to {pos:?}");
+    assert!(
+        roll.abs() < 0.1 && pitch.abs() < 0.1,
+        "roll {roll} pitch {pitch}"
+    );
+    assert!(
+        (pos[0] - 2.0).abs() < 0.1 && (pos[1] - 4.0).abs() < 0.1,
+        "drifted to {pos:?}"
+    );
     let plane = plane_standing_height(500);
-    assert!((pos[2] - plane).abs() < 0.01, "height field {} vs plane {plane}", pos[2]);
+    assert!(
+        (pos[2] - plane).abs() < 0.01,
+        "height field {} vs plane {plane}",
+        pos[2]
+    );
 }
 
 #[test]
@@ -93,14 +103,26 @@ fn a_robot_pushed_over_is_a_fall() {
     for _ in 0..100 {
         env.step(&zeros, &mut tasks).unwrap();
         if let Some(info) = env.finished_episodes().first() {
-            fell = Some((info.clone(), env.segment_outcomes().to_vec(), env.time_outs()[0]));
+            fell = Some((
+                info.clone(),
+                env.segment_outcomes().to_vec(),
+                env.time_outs()[0],
+            ));
             break;
         }
     }
     let (info, segs, time_out) = fell.expect("the push did not end the episode");
     assert!(info.fell && !info.success && !time_out);
     assert_eq!(segs.len(), 1);
-    assert_eq!((segs[0].trajectory_id, segs[0].segment, segs[0].success, segs[0].end), (9, 0, false, SegmentEnd::Fall));
+    assert_eq!(
+        (
+            segs[0].trajectory_id,
+            segs[0].segment,
+            segs[0].success,
+            segs[0].end
+        ),
+        (9, 0, false, SegmentEnd::Fall)
+    );
 }
 
 #[test]
@@ -127,7 +149,11 @@ fn goals_and_segment_labels_follow_a_scripted_motion() {
         }
         let (a, b) = (w[k], w[k + 1]);
         let f = (rest / path_len[k]).min(1.0);
-        let p = [a[0] as f64 + f * (b[0] - a[0]) as f64, a[1] as f64 + f * (b[1] - a[1]) as f64, 0.3];
+        let p = [
+            a[0] as f64 + f * (b[0] - a[0]) as f64,
+            a[1] as f64 + f * (b[1] - a[1]) as f64,
+            0.3,
+        ];
         let (_, quat) = env.base_pose(0);
         env.set_base_state(0, p, quat, [0.0; 3], [0.0; 3]);
         env.step(&zeros, &mut tasks).unwrap();
@@ -149,22 +175,40 @@ fn goals_and_segment_labels_follow_a_scripted_motion() {
     let carried: Vec<_> = labels.iter().filter(|l| l.env == 0).collect();
     assert_eq!(carried.len(), 3, "{carried:?}");
     for (i, l) in carried.iter().enumerate() {
-        assert_eq!((l.segment, l.success, l.end), (i as u32, true, SegmentEnd::Reached));
+        assert_eq!(
+            (l.segment, l.success, l.end),
+            (i as u32, true, SegmentEnd::Reached)
+        );
         assert!(l.duration_s <= l.limit_s);
     }
     assert!((carried[2].limit_s - 4.0).abs() < 1e-4);
     // The robot standing still fails segment 0 by timeout at 3 s, and nothing after.
     let still: Vec<_> = labels.iter().filter(|l| l.env == 1).collect();
     assert_eq!(still.len(), 1, "{still:?}");
-    assert_eq!((still[0].segment, still[0].success, still[0].end), (0, false, SegmentEnd::Timeout));
-    assert!((still[0].duration_s - 3.02).abs() < 0.03, "{}", still[0].duration_s);
+    assert_eq!(
+        (still[0].segment, still[0].success, still[0].end),
+        (0, false, SegmentEnd::Timeout)
+    );
+    assert!(
+        (still[0].duration_s - 3.02).abs() < 0.03,
+        "{}",
+        still[0].duration_s
+    );
 }
 
 #[test]
 fn observation_layout_on_a_known_state() {
     // A 0.2 m high block ahead of the robot, from x = 3 m.
     let (nx, ny) = (161, 161);
-    let h: Vec<f32> = (0..nx * ny).map(|i| if (i % nx) as f32 * 0.05 >= 3.0 { 0.2 } else { 0.0 }).collect();
+    let h: Vec<f32> = (0..nx * ny)
+        .map(|i| {
+            if (i % nx) as f32 * 0.05 >= 3.0 {
+                0.2
+            } else {
+                0.0
+            }
+        })
+        .collect();
     let map = Arc::new(HeightMap::new("block", nx, ny, 0.05, [0.0, 0.0], h).unwrap());
     let mut env = VecEnv::new(quiet_cfg(), &RobotSpec::go2(), map, 1, 1, 3).unwrap();
     // Goal straight ahead (+x), next goal to the left (+y).
@@ -172,25 +216,48 @@ fn observation_layout_on_a_known_state() {
     env.reset(&mut tasks).unwrap();
     let yaw = 0.3f64; // base yawed left of the goal direction
     let quat = tacl_sim::math::yaw_quat(yaw);
-    env.set_base_state(0, [2.0, 4.0, 0.35], quat, [0.4 * yaw.cos(), 0.4 * yaw.sin(), 0.1], [0.4, -0.8, 1.2]);
+    env.set_base_state(
+        0,
+        [2.0, 4.0, 0.35],
+        quat,
+        [0.4 * yaw.cos(), 0.4 * yaw.sin(), 0.1],
+        [0.4, -0.8, 1.2],
+    );
     env.refresh_observations();
     let o = env.observations();
     assert_eq!(o.len(), obs::N_OBS);
     let p = &o[..obs::N_PROPRIO];
-    assert!((p[proprio::ANG_VEL] - 0.1).abs() < 1e-6 && (p[proprio::ANG_VEL + 1] + 0.2).abs() < 1e-6);
+    assert!(
+        (p[proprio::ANG_VEL] - 0.1).abs() < 1e-6 && (p[proprio::ANG_VEL + 1] + 0.2).abs() < 1e-6
+    );
     assert!((p[proprio::ANG_VEL + 2] - 0.3).abs() < 1e-6);
-    assert!((p[proprio::DELTA_YAW] + 0.3).abs() < 1e-5, "delta yaw {}", p[proprio::DELTA_YAW]);
+    assert!(
+        (p[proprio::DELTA_YAW] + 0.3).abs() < 1e-5,
+        "delta yaw {}",
+        p[proprio::DELTA_YAW]
+    );
     let next = (3.0f64).atan2(3.0) - yaw;
     assert!((p[proprio::DELTA_NEXT_YAW] as f64 - next).abs() < 1e-5);
     assert_eq!((p[5], p[8], p[9]), (0.0, 0.0, 0.0));
     assert_eq!(p[proprio::COMMAND], 0.5);
     assert_eq!((p[proprio::NOT_FLAT], p[proprio::FLAT]), (1.0, 0.0));
     // At reset the joints are at the default pose: zero errors.
-    assert!(p[proprio::DOF_POS..proprio::DOF_POS + 12].iter().all(|v| v.abs() < 1e-6));
-    assert!(p[proprio::CONTACT..proprio::CONTACT + 4].iter().all(|&v| v == -0.5));
+    assert!(
+        p[proprio::DOF_POS..proprio::DOF_POS + 12]
+            .iter()
+            .all(|v| v.abs() < 1e-6)
+    );
+    assert!(
+        p[proprio::CONTACT..proprio::CONTACT + 4]
+            .iter()
+            .all(|&v| v == -0.5)
+    );
     // Privileged explicit: body-frame velocity x 2 (0.4 forward, 0.1 up).
     let pe = &o[obs::PRIV_EXPLICIT_START..obs::PRIV_LATENT_START];
-    assert!((pe[0] - 0.8).abs() < 1e-5 && pe[1].abs() < 1e-5 && (pe[2] - 0.2).abs() < 1e-5, "{pe:?}");
+    assert!(
+        (pe[0] - 0.8).abs() < 1e-5 && pe[1].abs() < 1e-5 && (pe[2] - 0.2).abs() < 1e-5,
+        "{pe:?}"
+    );
     assert!(pe[3..].iter().all(|&v| v == 0.0));
     // Latent: no randomisation -> zero mass, COM, strength offsets; friction of the feet.
     let pl = &o[obs::PRIV_LATENT_START..obs::HISTORY_START];
@@ -199,9 +266,17 @@ fn observation_layout_on_a_known_state() {
     assert!(pl[5..].iter().all(|&v| v == 0.0));
     // Scan: point (ix, iy) -> k = ix * 11 + iy; base z 0.35 -> 0.05 on flat ground.
     let scan = &o[obs::SCAN_START..obs::SCAN_START + obs::N_SCAN];
-    assert!((scan[3 * 11 + 5] - 0.05).abs() < 1e-5, "under the base {}", scan[3 * 11 + 5]);
+    assert!(
+        (scan[3 * 11 + 5] - 0.05).abs() < 1e-5,
+        "under the base {}",
+        scan[3 * 11 + 5]
+    );
     // The point 1.2 m ahead along the yawed axis: x = 2 + 1.2 cos 0.3 = 3.15 m, on the block.
-    assert!((scan[11 * 11 + 5] - (0.05 - 0.2)).abs() < 1e-5, "ahead {}", scan[11 * 11 + 5]);
+    assert!(
+        (scan[11 * 11 + 5] - (0.05 - 0.2)).abs() < 1e-5,
+        "ahead {}",
+        scan[11 * 11 + 5]
+    );
     // History: filled with copies of the first frame at reset, delta yaws zeroed.
     let hist = &o[obs::HISTORY_START..];
     for f in 0..obs::HISTORY_LEN {
@@ -214,9 +289,12 @@ fn observation_layout_on_a_known_state() {
 fn rollout(threads: usize, seed: u64) -> Vec<f32> {
     let cfg = EnvConfig::default(); // full randomisation
     let map = Arc::new(
-        tacl_terrain::generate::map_a::generate(&tacl_terrain::generate::map_a::MapAConfig::default(), 1)
-            .unwrap()
-            .map,
+        tacl_terrain::generate::map_a::generate(
+            &tacl_terrain::generate::map_a::MapAConfig::default(),
+            1,
+        )
+        .unwrap()
+        .map,
     );
     let mut env = VecEnv::new(cfg, &RobotSpec::go2(), map, 4, threads, seed).unwrap();
     let mut tasks = FixedTasks::new(vec![
@@ -245,7 +323,10 @@ fn same_seed_same_rollout_whatever_the_thread_count() {
     let a = rollout(1, 7);
     let b = rollout(2, 7);
     let c = rollout(1, 8);
-    assert_eq!(a.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), b.iter().map(|v| v.to_bits()).collect::<Vec<_>>());
+    assert_eq!(
+        a.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+        b.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+    );
     assert_ne!(a, c);
 }
 
@@ -257,19 +338,37 @@ fn bad_inputs_are_rejected_with_a_clear_error() {
         mjcf: "<mujoco><worldbody><body><geom type=\"nosuch\"/></body></worldbody></mujoco>".into(),
         source_name: "bad.xml".into(),
     };
-    let e = VecEnv::new(cfg.clone(), &bad, flat_map(), 1, 1, 1).err().unwrap().to_string();
-    assert!(e.contains("bad.xml") && e.contains("does not compile"), "{e}");
+    let e = VecEnv::new(cfg.clone(), &bad, flat_map(), 1, 1, 1)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        e.contains("bad.xml") && e.contains("does not compile"),
+        "{e}"
+    );
     // MJCF without the expected joints.
     let renamed = RobotSpec {
         mjcf: GO2_MJCF.replace("FL_calf_joint", "FL_knee"),
         source_name: "renamed.xml".into(),
     };
-    let e = VecEnv::new(cfg.clone(), &renamed, flat_map(), 1, 1, 1).err().unwrap().to_string();
-    assert!(e.contains("renamed.xml") && e.contains("FL_calf_joint"), "{e}");
+    let e = VecEnv::new(cfg.clone(), &renamed, flat_map(), 1, 1, 1)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        e.contains("renamed.xml") && e.contains("FL_calf_joint"),
+        "{e}"
+    );
     // A height map too small to hold the robot.
     let tiny = Arc::new(HeightMap::flat(10, 10, 0.05, [0.0, 0.0], 0.0));
-    let e = VecEnv::new(cfg.clone(), &RobotSpec::go2(), tiny, 1, 1, 1).err().unwrap().to_string();
-    assert!(e.contains("terrain") && e.contains("smaller than 1 m"), "{e}");
+    let e = VecEnv::new(cfg.clone(), &RobotSpec::go2(), tiny, 1, 1, 1)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        e.contains("terrain") && e.contains("smaller than 1 m"),
+        "{e}"
+    );
     // Trajectories: one waypoint, a waypoint off the map, a NaN.
     let mut env = VecEnv::new(cfg.clone(), &RobotSpec::go2(), flat_map(), 1, 1, 1).unwrap();
     for (w, needle) in [
@@ -277,17 +376,34 @@ fn bad_inputs_are_rejected_with_a_clear_error() {
         (vec![[2.0, 2.0], [20.0, 2.0]], "off the map"),
         (vec![[2.0, 2.0], [f32::NAN, 2.0]], "not finite"),
     ] {
-        let e = env.reset(&mut FixedTasks::new(vec![task(42, &w)])).unwrap_err();
+        let e = env
+            .reset(&mut FixedTasks::new(vec![task(42, &w)]))
+            .unwrap_err();
         assert!(matches!(e, SimError::Task { id: 42, .. }), "{e}");
         assert!(e.to_string().contains(needle), "{e}");
     }
     // Wrong action count.
-    env.reset(&mut FixedTasks::new(vec![task(1, &[[2.0, 2.0], [3.0, 2.0]])])).unwrap();
-    let e = env.step(&[0.0; 5], &mut FixedTasks::new(vec![task(1, &[[2.0, 2.0], [3.0, 2.0]])])).unwrap_err();
+    env.reset(&mut FixedTasks::new(vec![task(
+        1,
+        &[[2.0, 2.0], [3.0, 2.0]],
+    )]))
+    .unwrap();
+    let e = env
+        .step(
+            &[0.0; 5],
+            &mut FixedTasks::new(vec![task(1, &[[2.0, 2.0], [3.0, 2.0]])]),
+        )
+        .unwrap_err();
     assert!(e.to_string().contains("5 actions"), "{e}");
     // Configuration out of range.
     let mut c = quiet_cfg();
     c.control.decimation = 0;
-    let e = VecEnv::new(c, &RobotSpec::go2(), flat_map(), 1, 1, 1).err().unwrap().to_string();
-    assert!(e.contains("control.decimation") && e.contains("[1, 50]"), "{e}");
+    let e = VecEnv::new(c, &RobotSpec::go2(), flat_map(), 1, 1, 1)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        e.contains("control.decimation") && e.contains("[1, 50]"),
+        "{e}"
+    );
 }
