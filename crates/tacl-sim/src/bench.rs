@@ -44,8 +44,10 @@ pub struct SimBench {
 /// therefore does the same physics from the same states, and the ratio
 /// isolates what the environment adds around `mj_step` (PD, contacts, rewards,
 /// observations, resets, threading).
+#[allow(clippy::too_many_arguments)]
 pub fn run(
     cfg: EnvConfig,
+    robot: &RobotSpec,
     map: Arc<HeightMap>,
     tasks: &mut dyn TaskSource,
     envs: usize,
@@ -53,7 +55,7 @@ pub fn run(
     seconds: f64,
     seed: u64,
 ) -> Result<SimBench> {
-    let mut env = VecEnv::new(cfg.clone(), &RobotSpec::go2(), map, envs, threads, seed)?;
+    let mut env = VecEnv::new(cfg.clone(), robot, map, envs, threads, seed)?;
     env.reset(tasks)?;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut actions = vec![0.0f32; envs * NUM_JOINTS];

@@ -407,3 +407,69 @@ fn bad_inputs_are_rejected_with_a_clear_error() {
         "{e}"
     );
 }
+
+#[test]
+fn the_height_field_has_rows_along_y_like_the_height_map() {
+    // A 0.2 m block for x >= 3 m only. Standing on it at (4, 2) must put the base
+    // 0.2 m higher than at (2, 4); a transposed field would swap the two.
+    let (nx, ny) = (161, 161);
+    let h: Vec<f32> = (0..nx * ny).map(|i| if (i % nx) as f32 * 0.05 >= 3.0 { 0.2 } else { 0.0 }).collect();
+    let map = Arc::new(HeightMap::new("block", nx, ny, 0.05, [0.0, 0.0], h).unwrap());
+    let mut env = VecEnv::new(quiet_cfg(), &RobotSpec::go2(), map, 2, 1, 1).unwrap();
+    let mut tasks = FixedTasks::new(vec![task(0, &[[4.0, 2.0], [6.0, 2.0]]), task(1, &[[1.5, 4.0], [1.5, 6.0]])]);
+    env.reset(&mut tasks).unwrap();
+    let zeros = vec![0.0; 2 * NUM_JOINTS];
+    for _ in 0..150 {
+        env.step(&zeros, &mut tasks).unwrap();
+    }
+    let (on_block, _) = env.base_pose(0);
+    let (on_ground, _) = env.base_pose(1);
+    assert!((on_block[2] - on_ground[2] - 0.2).abs() < 0.02, "block {} ground {}", on_block[2], on_ground[2]);
+}
+
+#[test]
+fn randomisation_draws_land_in_their_ranges_and_in_the_privileged_observation() {
+    let cfg = EnvConfig::default();
+    let map = flat_map();
+    let mut env = VecEnv::new(cfg.clone(), &RobotSpec::go2(), map, 8, 1, 11).unwrap();
+    let tm = env.terrain_model();
+    assert_eq!(tm.models.len(), 8);
+    let mut frictions = vec![];
+    for (b, m) in tm.buckets.iter().zip(&tm.models) {
+        assert!((0.6..=2.0).contains(&b.friction) && (0.0..=3.0).contains(&b.added_mass_kg));
+        assert!(b.com_offset_m.iter().all(|c| (-0.2..=0.2).contains(c)));
+        let base = tm.layout.base_body;
+        assert!((m.body_mass()[base] - (6.921 + b.added_mass_kg)).abs() < 1e-9);
+        assert!((m.geom_friction()[tm.layout.foot_geom[2]][0] - b.friction).abs() < 1e-12);
+        frictions.push(b.friction);
+    }
+    frictions.dedup();
+    assert!(frictions.len() > 1, "buckets share one draw");
+    let buckets = tm.buckets.clone();
+    let mut tasks = FixedTasks::new(vec![task(0, &[[2.0, 4.0], [7.0, 4.0]])]);
+    env.reset(&mut tasks).unwrap();
+    for i in 0..8 {
+        let pl = &env.observations()[i * obs::N_OBS + obs::PRIV_LATENT_START..i * obs::N_OBS + obs::HISTORY_START];
+        let b = &buckets[i % 8];
+        assert!((pl[0] - b.added_mass_kg as f32).abs() < 1e-6 && (pl[4] - b.friction as f32).abs() < 1e-6);
+        assert!(pl[5..].iter().all(|v| (-0.2..=0.2).contains(v)) && pl[5..].iter().any(|&v| v != 0.0));
+    }
+}
+
+#[test]
+fn a_users_mjcf_file_is_loaded_and_checked() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = dir.path().join("my_go2.xml");
+    std::fs::write(&good, GO2_MJCF).unwrap();
+    let spec = RobotSpec::from_file(&good).unwrap();
+    assert!(VecEnv::new(quiet_cfg(), &spec, flat_map(), 1, 1, 1).is_ok());
+    let no_foot = dir.path().join("no_foot.xml");
+    std::fs::write(&no_foot, GO2_MJCF.replace("name=\"RL_foot\"", "name=\"RL_toe\"")).unwrap();
+    let e = VecEnv::new(quiet_cfg(), &RobotSpec::from_file(&no_foot).unwrap(), flat_map(), 1, 1, 1)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("no_foot.xml") && e.contains("RL_foot"), "{e}");
+    let e = RobotSpec::from_file(&dir.path().join("missing.xml")).unwrap_err().to_string();
+    assert!(e.contains("missing.xml"), "{e}");
+}

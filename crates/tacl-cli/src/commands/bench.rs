@@ -4,7 +4,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use anyhow::{Context, Result};
-use tacl_sim::EnvConfig;
+use tacl_sim::{EnvConfig, RobotSpec};
 use tacl_sim::bench::{self, RandomPairs};
 use tacl_terrain::generate::map_a::{self, MapAConfig};
 
@@ -30,12 +30,15 @@ struct SimArgs {
     /// Threads.
     #[arg(long, default_value_t = 1)]
     threads: usize,
-    /// Seconds for each of the two measurements.
+    /// Seconds of environment stepping to measure (the bare loop replays them).
     #[arg(long, default_value_t = 10.0)]
     seconds: f64,
     /// Environment configuration (TOML); defaults are the reference's.
     #[arg(long)]
     config: Option<PathBuf>,
+    /// Robot MJCF (same joint, foot and base names as the built-in Go2).
+    #[arg(long)]
+    robot: Option<PathBuf>,
     /// Write the figures here as JSON.
     #[arg(long)]
     json: Option<PathBuf>,
@@ -57,13 +60,17 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 Some(p) => EnvConfig::load(p)?,
                 None => EnvConfig::default(),
             };
+            let robot = match &a.robot {
+                Some(p) => RobotSpec::from_file(p)?,
+                None => RobotSpec::go2(),
+            };
             let map = Arc::new(map_a::generate(&MapAConfig::default(), 1)?.map);
             let mut tasks = RandomPairs::new(map.clone(), a.seed)?;
             eprintln!(
                 "bench sim: {} envs on {} threads, {} s + {} s ...",
                 a.envs, a.threads, a.seconds, a.seconds
             );
-            let r = bench::run(cfg, map, &mut tasks, a.envs, a.threads, a.seconds, a.seed)?;
+            let r = bench::run(cfg, &robot, map, &mut tasks, a.envs, a.threads, a.seconds, a.seed)?;
             let text = serde_json::to_string_pretty(&r)?;
             println!("{text}");
             if let Some(p) = &a.json {
