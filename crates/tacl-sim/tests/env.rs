@@ -413,10 +413,21 @@ fn the_height_field_has_rows_along_y_like_the_height_map() {
     // A 0.2 m block for x >= 3 m only. Standing on it at (4, 2) must put the base
     // 0.2 m higher than at (2, 4); a transposed field would swap the two.
     let (nx, ny) = (161, 161);
-    let h: Vec<f32> = (0..nx * ny).map(|i| if (i % nx) as f32 * 0.05 >= 3.0 { 0.2 } else { 0.0 }).collect();
+    let h: Vec<f32> = (0..nx * ny)
+        .map(|i| {
+            if (i % nx) as f32 * 0.05 >= 3.0 {
+                0.2
+            } else {
+                0.0
+            }
+        })
+        .collect();
     let map = Arc::new(HeightMap::new("block", nx, ny, 0.05, [0.0, 0.0], h).unwrap());
     let mut env = VecEnv::new(quiet_cfg(), &RobotSpec::go2(), map, 2, 1, 1).unwrap();
-    let mut tasks = FixedTasks::new(vec![task(0, &[[4.0, 2.0], [6.0, 2.0]]), task(1, &[[1.5, 4.0], [1.5, 6.0]])]);
+    let mut tasks = FixedTasks::new(vec![
+        task(0, &[[4.0, 2.0], [6.0, 2.0]]),
+        task(1, &[[1.5, 4.0], [1.5, 6.0]]),
+    ]);
     env.reset(&mut tasks).unwrap();
     let zeros = vec![0.0; 2 * NUM_JOINTS];
     for _ in 0..150 {
@@ -424,7 +435,12 @@ fn the_height_field_has_rows_along_y_like_the_height_map() {
     }
     let (on_block, _) = env.base_pose(0);
     let (on_ground, _) = env.base_pose(1);
-    assert!((on_block[2] - on_ground[2] - 0.2).abs() < 0.02, "block {} ground {}", on_block[2], on_ground[2]);
+    assert!(
+        (on_block[2] - on_ground[2] - 0.2).abs() < 0.02,
+        "block {} ground {}",
+        on_block[2],
+        on_ground[2]
+    );
 }
 
 #[test]
@@ -449,10 +465,16 @@ fn randomisation_draws_land_in_their_ranges_and_in_the_privileged_observation() 
     let mut tasks = FixedTasks::new(vec![task(0, &[[2.0, 4.0], [7.0, 4.0]])]);
     env.reset(&mut tasks).unwrap();
     for i in 0..8 {
-        let pl = &env.observations()[i * obs::N_OBS + obs::PRIV_LATENT_START..i * obs::N_OBS + obs::HISTORY_START];
+        let pl = &env.observations()
+            [i * obs::N_OBS + obs::PRIV_LATENT_START..i * obs::N_OBS + obs::HISTORY_START];
         let b = &buckets[i % 8];
-        assert!((pl[0] - b.added_mass_kg as f32).abs() < 1e-6 && (pl[4] - b.friction as f32).abs() < 1e-6);
-        assert!(pl[5..].iter().all(|v| (-0.2..=0.2).contains(v)) && pl[5..].iter().any(|&v| v != 0.0));
+        assert!(
+            (pl[0] - b.added_mass_kg as f32).abs() < 1e-6
+                && (pl[4] - b.friction as f32).abs() < 1e-6
+        );
+        assert!(
+            pl[5..].iter().all(|v| (-0.2..=0.2).contains(v)) && pl[5..].iter().any(|&v| v != 0.0)
+        );
     }
 }
 
@@ -464,12 +486,25 @@ fn a_users_mjcf_file_is_loaded_and_checked() {
     let spec = RobotSpec::from_file(&good).unwrap();
     assert!(VecEnv::new(quiet_cfg(), &spec, flat_map(), 1, 1, 1).is_ok());
     let no_foot = dir.path().join("no_foot.xml");
-    std::fs::write(&no_foot, GO2_MJCF.replace("name=\"RL_foot\"", "name=\"RL_toe\"")).unwrap();
-    let e = VecEnv::new(quiet_cfg(), &RobotSpec::from_file(&no_foot).unwrap(), flat_map(), 1, 1, 1)
-        .err()
-        .unwrap()
-        .to_string();
+    std::fs::write(
+        &no_foot,
+        GO2_MJCF.replace("name=\"RL_foot\"", "name=\"RL_toe\""),
+    )
+    .unwrap();
+    let e = VecEnv::new(
+        quiet_cfg(),
+        &RobotSpec::from_file(&no_foot).unwrap(),
+        flat_map(),
+        1,
+        1,
+        1,
+    )
+    .err()
+    .unwrap()
+    .to_string();
     assert!(e.contains("no_foot.xml") && e.contains("RL_foot"), "{e}");
-    let e = RobotSpec::from_file(&dir.path().join("missing.xml")).unwrap_err().to_string();
+    let e = RobotSpec::from_file(&dir.path().join("missing.xml"))
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("missing.xml"), "{e}");
 }

@@ -4,8 +4,8 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use anyhow::{Context, Result};
-use tacl_sim::{EnvConfig, RobotSpec};
 use tacl_sim::bench::{self, RandomPairs};
+use tacl_sim::{EnvConfig, RobotSpec};
 use tacl_terrain::generate::map_a::{self, MapAConfig};
 
 /// Arguments of `tacl bench`.
@@ -67,10 +67,12 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             let map = Arc::new(map_a::generate(&MapAConfig::default(), 1)?.map);
             let mut tasks = RandomPairs::new(map.clone(), a.seed)?;
             eprintln!(
-                "bench sim: {} envs on {} threads, {} s + {} s ...",
-                a.envs, a.threads, a.seconds, a.seconds
+                "bench sim: {} envs on {} threads, {} s of stepping ...",
+                a.envs, a.threads, a.seconds
             );
-            let r = bench::run(cfg, &robot, map, &mut tasks, a.envs, a.threads, a.seconds, a.seed)?;
+            let r = bench::run(
+                cfg, &robot, map, &mut tasks, a.envs, a.threads, a.seconds, a.seed,
+            )?;
             let text = serde_json::to_string_pretty(&r)?;
             println!("{text}");
             if let Some(p) = &a.json {
