@@ -9,11 +9,13 @@ BIN   := target/release/tacl
 
 .PHONY: setup build demo test lint clean
 
-# Everything the build needs that cargo does not fetch by itself: MuJoCo's C
-# library from its PyPI wheel (into .deps/, with a virtual environment in .venv/).
+# Everything the build needs that cargo does not fetch by itself, from PyPI
+# into a virtual environment in .venv/ and links in .deps/: MuJoCo's C library
+# and libtorch (slim CPU install; TACL_TORCH_FULL=1 make setup for CUDA).
 setup:
 	@command -v $(CARGO) >/dev/null || { echo "error: cargo not found (install Rust 1.95)"; exit 1; }
 	@scripts/setup-mujoco.sh
+	@scripts/setup-libtorch.sh
 
 build: setup
 	$(CARGO) build --release --locked -p tacl-cli

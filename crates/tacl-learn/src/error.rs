@@ -1,0 +1,20 @@
+//! Errors of the learning crate.
+
+/// What can go wrong in the learner.
+#[derive(Debug, thiserror::Error)]
+pub enum LearnError {
+    /// A configuration field out of range.
+    #[error("learner configuration: field `{field}`: {reason}")]
+    Config {
+        /// Dotted field name.
+        field: String,
+        /// What is wrong, with the range.
+        reason: String,
+    },
+    /// libtorch reported an error.
+    #[error("libtorch: {0}")]
+    Torch(String),
+}
+
+/// Result alias of the learning crate.
+pub type Result<T, E = LearnError> = std::result::Result<T, E>;

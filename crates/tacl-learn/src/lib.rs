@@ -1,0 +1,21 @@
+//! Learning for tacl: PPO (rsl_rl style, as modified by Extreme Parkour) on
+//! libtorch through `tch`. It knows nothing of the simulator: it sees flat
+//! observation, action, reward and done arrays.
+//!
+//! * [`modules`]: the asymmetric actor-critic;
+//! * [`storage`]: rollout storage, time-out bootstrap and GAE;
+//! * [`ppo`]: the update.
+
+#![warn(missing_docs)]
+
+pub mod error;
+pub mod modules;
+pub mod ppo;
+pub mod storage;
+
+pub use error::{LearnError, Result};
+pub use modules::{ActorCritic, ObsLayout, PolicyConfig};
+pub use ppo::{Ppo, PpoConfig, UpdateStats};
+pub use storage::{RolloutStorage, Transition};
+/// Re-export of the framework, so dependants use the same version.
+pub use tch;

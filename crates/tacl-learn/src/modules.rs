@@ -1,0 +1,301 @@
+//! The Extreme Parkour actor-critic (reference section 3.1): a scan encoder, a
+//! privileged encoder (or the history encoder), an actor backbone on
+//! `[proprio, scan latent, privileged explicit, latent]`, a critic on the whole
+//! observation, and a state-independent learnable standard deviation. Sizes
+//! come from [`ObsLayout`] and [`PolicyConfig`], so the same module serves the
+//! 753-value teacher observation and small test problems.
+
+use serde::{Deserialize, Serialize};
+use tch::nn::{self, Module};
+use tch::{Kind, Tensor};
+
+/// Where the parts of the observation are, in order
+/// `[proprio, scan, priv_explicit, priv_latent, history]`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObsLayout {
+    /// Proprioception size (53 in the teacher).
+    pub n_proprio: usize,
+    /// Height-scan size (132).
+    pub n_scan: usize,
+    /// Privileged explicit size (9).
+    pub n_priv_explicit: usize,
+    /// Privileged latent size (29).
+    pub n_priv_latent: usize,
+    /// Proprio frames of history (10).
+    pub history_len: usize,
+}
+
+impl ObsLayout {
+    /// The teacher layout of Extreme Parkour: 53 + 132 + 9 + 29 + 10 x 53 = 753.
+    pub const TEACHER: ObsLayout = ObsLayout {
+        n_proprio: 53,
+        n_scan: 132,
+        n_priv_explicit: 9,
+        n_priv_latent: 29,
+        history_len: 10,
+    };
+
+    /// Whole observation size.
+    pub fn num_obs(&self) -> usize {
+        self.n_proprio * (1 + self.history_len)
+            + self.n_scan
+            + self.n_priv_explicit
+            + self.n_priv_latent
+    }
+}
+
+/// Network sizes; the defaults are the reference's.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PolicyConfig {
+    /// Actor backbone hidden sizes.
+    pub actor_hidden: Vec<i64>,
+    /// Critic hidden sizes.
+    pub critic_hidden: Vec<i64>,
+    /// Scan encoder sizes (last = latent, Tanh output).
+    pub scan_encoder: Vec<i64>,
+    /// Privileged encoder sizes (last = latent).
+    pub priv_encoder: Vec<i64>,
+    /// Initial action standard deviation.
+    pub init_noise_std: f64,
+}
+
+impl Default for PolicyConfig {
+    fn default() -> Self {
+        Self {
+            actor_hidden: vec![512, 256, 128],
+            critic_hidden: vec![512, 256, 128],
+            scan_encoder: vec![128, 64, 32],
+            priv_encoder: vec![64, 20],
+            init_noise_std: 1.0,
+        }
+    }
+}
+
+fn mlp(
+    p: nn::Path,
+    input: i64,
+    sizes: &[i64],
+    last_act: Option<fn(&Tensor) -> Tensor>,
+    out: Option<i64>,
+) -> nn::Sequential {
+    let mut s = nn::seq();
+    let mut d = input;
+    let n = sizes.len();
+    for (k, &h) in sizes.iter().enumerate() {
+        s = s.add(nn::linear(&p / k.to_string(), d, h, Default::default()));
+        let is_last_hidden = k + 1 == n && out.is_none();
+        s = match (is_last_hidden, last_act) {
+            (true, Some(f)) => s.add_fn(f),
+            _ => s.add_fn(|x| x.elu()),
+        };
+        d = h;
+    }
+    if let Some(o) = out {
+        s = s.add(nn::linear(&p / n.to_string(), d, o, Default::default()));
+    }
+    s
+}
+
+/// The history encoder of section 3.1 (for 10 frames): per frame
+/// Linear(proprio, 30)-ELU, Conv1d(30, 20, k 4, s 2)-ELU, Conv1d(20, 10, k 2)-ELU,
+/// flatten, Linear(30, latent)-ELU.
+#[derive(Debug)]
+struct HistoryEncoder {
+    frame: nn::Linear,
+    conv1: nn::Conv1D,
+    conv2: nn::Conv1D,
+    out: nn::Linear,
+    n_proprio: i64,
+    len: i64,
+}
+
+impl HistoryEncoder {
+    fn new(p: nn::Path, n_proprio: i64, len: i64, latent: i64) -> Self {
+        let c1 = nn::ConvConfig {
+            stride: 2,
+            ..Default::default()
+        };
+        // Lengths: 10 -> (10 - 4) / 2 + 1 = 4 -> 4 - 2 + 1 = 3; 10 channels x 3.
+        let l1 = (len - 4) / 2 + 1;
+        let l2 = l1 - 1;
+        Self {
+            frame: nn::linear(&p / "frame", n_proprio, 30, Default::default()),
+            conv1: nn::conv1d(&p / "conv1", 30, 20, 4, c1),
+            conv2: nn::conv1d(&p / "conv2", 20, 10, 2, Default::default()),
+            out: nn::linear(&p / "out", 10 * l2, latent, Default::default()),
+            n_proprio,
+            len,
+        }
+    }
+
+    fn forward(&self, hist: &Tensor) -> Tensor {
+        let n = hist.size()[0];
+        let f = hist
+            .reshape([n * self.len, self.n_proprio])
+            .apply(&self.frame)
+            .elu();
+        let f = f.view([n, self.len, 30]).permute([0, 2, 1]);
+        let c = f.apply(&self.conv1).elu().apply(&self.conv2).elu();
+        c.flatten(1, -1).apply(&self.out).elu()
+    }
+}
+
+/// Actor and critic.
+#[derive(Debug)]
+pub struct ActorCritic {
+    /// Observation layout.
+    pub layout: ObsLayout,
+    /// Number of actions.
+    pub num_actions: i64,
+    scan_encoder: Option<nn::Sequential>,
+    priv_encoder: Option<nn::Sequential>,
+    history_encoder: Option<HistoryEncoder>,
+    backbone: nn::Sequential,
+    critic: nn::Sequential,
+    /// Learnable action standard deviation.
+    pub std: Tensor,
+}
+
+impl ActorCritic {
+    /// Builds the networks under `p` (parameter names `actor.*`, `critic.*`, `std`).
+    pub fn new(p: &nn::Path, layout: ObsLayout, num_actions: usize, cfg: &PolicyConfig) -> Self {
+        let a = p / "actor";
+        let scan_encoder = (layout.n_scan > 0).then(|| {
+            mlp(
+                &a / "scan_encoder",
+                layout.n_scan as i64,
+                &cfg.scan_encoder,
+                Some(|x: &Tensor| x.tanh()),
+                None,
+            )
+        });
+        let priv_latent = *cfg.priv_encoder.last().unwrap_or(&0);
+        let priv_encoder = (layout.n_priv_latent > 0).then(|| {
+            mlp(
+                &a / "priv_encoder",
+                layout.n_priv_latent as i64,
+                &cfg.priv_encoder,
+                None,
+                None,
+            )
+        });
+        let history_encoder = (layout.n_priv_latent > 0 && layout.history_len >= 4).then(|| {
+            HistoryEncoder::new(
+                &a / "history_encoder",
+                layout.n_proprio as i64,
+                layout.history_len as i64,
+                priv_latent,
+            )
+        });
+        let scan_latent = if layout.n_scan > 0 {
+            *cfg.scan_encoder.last().unwrap_or(&0)
+        } else {
+            0
+        };
+        let backbone_in = layout.n_proprio as i64
+            + scan_latent
+            + layout.n_priv_explicit as i64
+            + if layout.n_priv_latent > 0 {
+                priv_latent
+            } else {
+                0
+            };
+        let backbone = mlp(
+            &a / "backbone",
+            backbone_in,
+            &cfg.actor_hidden,
+            None,
+            Some(num_actions as i64),
+        );
+        let critic = mlp(
+            p / "critic",
+            layout.num_obs() as i64,
+            &cfg.critic_hidden,
+            None,
+            Some(1),
+        );
+        let std = p.var(
+            "std",
+            &[num_actions as i64],
+            nn::Init::Const(cfg.init_noise_std),
+        );
+        Self {
+            layout,
+            num_actions: num_actions as i64,
+            scan_encoder,
+            priv_encoder,
+            history_encoder,
+            backbone,
+            critic,
+            std,
+        }
+    }
+
+    /// Action mean; `hist_encoding` takes the latent from the history encoder
+    /// instead of the privileged encoder.
+    pub fn actor_mean(&self, obs: &Tensor, hist_encoding: bool) -> Tensor {
+        let l = &self.layout;
+        let mut at = 0i64;
+        let mut take = |n: usize| {
+            let t = obs.narrow(1, at, n as i64);
+            at += n as i64;
+            t
+        };
+        let proprio = take(l.n_proprio);
+        let scan = take(l.n_scan);
+        let pe = take(l.n_priv_explicit);
+        let pl = take(l.n_priv_latent);
+        let hist = take(l.n_proprio * l.history_len);
+        let mut parts = vec![proprio];
+        if let Some(enc) = &self.scan_encoder {
+            parts.push(enc.forward(&scan));
+        }
+        if l.n_priv_explicit > 0 {
+            parts.push(pe);
+        }
+        if let Some(enc) = &self.priv_encoder {
+            let latent = match (&self.history_encoder, hist_encoding) {
+                (Some(h), true) => h.forward(&hist),
+                _ => enc.forward(&pl),
+            };
+            parts.push(latent);
+        }
+        Tensor::cat(&parts, 1).apply(&self.backbone)
+    }
+
+    /// The privileged-encoder latent and the history-encoder latent (DAgger).
+    pub fn latents(&self, obs: &Tensor) -> Option<(Tensor, Tensor)> {
+        let l = &self.layout;
+        let (enc, hist_enc) = (self.priv_encoder.as_ref()?, self.history_encoder.as_ref()?);
+        let pl_at = (l.n_proprio + l.n_scan + l.n_priv_explicit) as i64;
+        let pl = obs.narrow(1, pl_at, l.n_priv_latent as i64);
+        let hist = obs.narrow(
+            1,
+            pl_at + l.n_priv_latent as i64,
+            (l.n_proprio * l.history_len) as i64,
+        );
+        Some((enc.forward(&pl), hist_enc.forward(&hist)))
+    }
+
+    /// Critic value, shape `[n]`.
+    pub fn value(&self, obs: &Tensor) -> Tensor {
+        obs.apply(&self.critic).squeeze_dim(1)
+    }
+
+    /// Log-probability of `actions` under N(mean, std), summed over actions.
+    pub fn log_prob(&self, mean: &Tensor, actions: &Tensor) -> Tensor {
+        let var = self.std.square();
+        let log_std = self.std.log();
+        let sq: Tensor = (actions - mean).square() / (&var * 2.0);
+        let lp: Tensor = -sq - log_std - 0.5 * (2.0 * std::f64::consts::PI).ln();
+        lp.sum_dim_intlist(-1, false, Kind::Float)
+    }
+
+    /// Entropy of the action distribution (per sample, summed over actions).
+    pub fn entropy(&self, n: i64) -> Tensor {
+        let e = (0.5 + 0.5 * (2.0 * std::f64::consts::PI).ln()) + self.std.log();
+        e.sum(Kind::Float).expand([n], false)
+    }
+}
