@@ -4,7 +4,12 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use anyhow::{Context, Result};
-use tacl_sim::bench::{self, RandomPairs};
+use rand::SeedableRng;
+use tacl_sim::bench;
+use tacl_tasks::{FeasibilityConfig, HardEnergy, RandomFeasibleSampler, SamplerConfig};
+use tacl_terrain::{TerrainLayers, TraversabilityConfig};
+
+use crate::tasks::RandomFeasibleTasks;
 use tacl_sim::{EnvConfig, RobotSpec};
 use tacl_terrain::generate::map_a::{self, MapAConfig};
 
@@ -65,13 +70,25 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 None => RobotSpec::go2(),
             };
             let map = Arc::new(map_a::generate(&MapAConfig::default(), 1)?.map);
-            let mut tasks = RandomPairs::new(map.clone(), a.seed)?;
+            let layers = TerrainLayers::compute(&map, &TraversabilityConfig::default())?;
+            let energy = HardEnergy::new(&map, &layers.traversable, FeasibilityConfig::default())?;
+            let mut tasks = RandomFeasibleTasks {
+                sampler: RandomFeasibleSampler::new(energy, SamplerConfig::default())?,
+                rng: rand_chacha::ChaCha8Rng::seed_from_u64(a.seed),
+            };
             eprintln!(
                 "bench sim: {} envs on {} threads, {} s of stepping ...",
                 a.envs, a.threads, a.seconds
             );
             let r = bench::run(
-                cfg, &robot, map, &mut tasks, a.envs, a.threads, a.seconds, a.seed,
+                cfg,
+                &robot,
+                map.clone(),
+                &mut tasks,
+                a.envs,
+                a.threads,
+                a.seconds,
+                a.seed,
             )?;
             let text = serde_json::to_string_pretty(&r)?;
             println!("{text}");
