@@ -439,12 +439,21 @@ impl VecEnv {
             delay: self.action_delay,
             record: self.record_controls,
         };
+        // Phase 1, parallel: physics, goals, terminations, rewards, labels, and
+        // the observation of every environment that goes on.
         let envs = &mut self.envs;
+        let obs = &mut self.obs;
         self.pool.install(|| {
             envs.par_iter_mut()
                 .zip(actions.par_chunks(NUM_JOINTS))
+                .zip(obs.par_chunks_mut(N_OBS))
                 .enumerate()
-                .for_each(|(i, (e, a))| e.advance(i, a, &sh));
+                .for_each(|(i, ((e, a), o))| {
+                    e.advance(i, a, &sh);
+                    if !e.done {
+                        e.observe(&sh, o, true);
+                    }
+                });
         });
         self.segments.clear();
         self.episodes.clear();
@@ -473,6 +482,7 @@ impl VecEnv {
     }
 
     fn reset_and_observe(&mut self) {
+        const PARALLEL_RESETS: usize = 16;
         let sh = Shared {
             cfg: &self.cfg,
             layout: &self.model.layout,
@@ -491,18 +501,26 @@ impl VecEnv {
             delay: self.action_delay,
             record: false,
         };
+        // Resets are few per step: a parallel dispatch costs more than doing
+        // them here, unless many environments restart at once.
+        let done = self.envs.iter().filter(|e| e.done).count();
         let envs = &mut self.envs;
         let obs = &mut self.obs;
-        self.pool.install(|| {
-            envs.par_iter_mut()
-                .zip(obs.par_chunks_mut(N_OBS))
-                .for_each(|(e, o)| {
-                    if e.done {
-                        e.reset(&sh);
-                    }
-                    e.observe(&sh, o, true);
-                });
-        });
+        let restart = |(e, o): (&mut EnvState, &mut [f32])| {
+            if e.done {
+                e.reset(&sh);
+                e.observe(&sh, o, true);
+            }
+        };
+        if done > PARALLEL_RESETS {
+            self.pool.install(|| {
+                envs.par_iter_mut()
+                    .zip(obs.par_chunks_mut(N_OBS))
+                    .for_each(restart)
+            });
+        } else {
+            envs.iter_mut().zip(obs.chunks_mut(N_OBS)).for_each(restart);
+        }
     }
 }
 
