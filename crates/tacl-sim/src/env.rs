@@ -1,12 +1,12 @@
 //! [`VecEnv`]: N Go2 environments on one terrain, stepped over T threads, with
 //! batched flat outputs. One `MjData` per environment, no allocation per step.
 //!
-//! A step runs in two parallel phases with one sequential hand-out between
-//! them: (1) physics, goals, terminations, rewards and segment labels for every
-//! environment; (2) the task source hands a new trajectory to each environment
-//! that finished, in environment order; (3) resets and observations. Every
-//! environment draws from its own seeded generator, so results do not depend
-//! on the thread count.
+//! A step is one parallel phase (physics, goals, terminations, rewards,
+//! segment labels, and the observation of every environment that goes on),
+//! then, on the calling thread, the task source hands a new trajectory to each
+//! environment that finished, in environment order, and those restart (in
+//! parallel when many do). Every environment draws from its own seeded
+//! generator, so results do not depend on the thread count.
 
 use std::sync::Arc;
 
@@ -375,20 +375,16 @@ impl VecEnv {
     /// included) without stepping; the history is left as it is.
     pub fn refresh_observations(&mut self) {
         let sh = Shared {
-            cfg: &self.cfg,
-            layout: &self.model.layout,
-            buckets: &self.model.buckets,
-            map: &self.map,
-            edge: &self.edge,
-            ground_m: self.model.ground_level_m as f64,
-            scales: [0.0; NUM_TERMS],
-            dt_s: self.cfg.policy_dt_s(),
-            max_steps: self.cfg.max_episode_steps(),
-            resample_steps: 1,
-            push_now: false,
             refresh_now: true,
-            delay: self.action_delay,
             record: false,
+            ..shared(
+                &self.cfg,
+                &self.model,
+                &self.map,
+                &self.edge,
+                self.global_step,
+                self.action_delay,
+            )
         };
         for (e, o) in self.envs.iter_mut().zip(self.obs.chunks_mut(N_OBS)) {
             e.observe(&sh, o, false);
@@ -415,29 +411,16 @@ impl VecEnv {
             )));
         }
         self.global_step += 1;
-        let rd = &self.cfg.randomization;
-        let push_every = (rd.push_interval_s / self.cfg.policy_dt_s())
-            .ceil()
-            .max(1.0) as u64;
         let sh = Shared {
-            cfg: &self.cfg,
-            layout: &self.model.layout,
-            buckets: &self.model.buckets,
-            map: &self.map,
-            edge: &self.edge,
-            ground_m: self.model.ground_level_m as f64,
-            scales: rewards::scaled(&self.cfg.rewards, self.cfg.policy_dt_s()),
-            dt_s: self.cfg.policy_dt_s(),
-            max_steps: self.cfg.max_episode_steps(),
-            resample_steps: (self.cfg.episode.command_resample_s / self.cfg.policy_dt_s())
-                .round()
-                .max(1.0) as u32,
-            push_now: rd.push && self.global_step.is_multiple_of(push_every),
-            refresh_now: self
-                .global_step
-                .is_multiple_of(self.cfg.goals.refresh_steps as u64),
-            delay: self.action_delay,
             record: self.record_controls,
+            ..shared(
+                &self.cfg,
+                &self.model,
+                &self.map,
+                &self.edge,
+                self.global_step,
+                self.action_delay,
+            )
         };
         // Phase 1, parallel: physics, goals, terminations, rewards, labels, and
         // the observation of every environment that goes on.
@@ -483,24 +466,14 @@ impl VecEnv {
 
     fn reset_and_observe(&mut self) {
         const PARALLEL_RESETS: usize = 16;
-        let sh = Shared {
-            cfg: &self.cfg,
-            layout: &self.model.layout,
-            buckets: &self.model.buckets,
-            map: &self.map,
-            edge: &self.edge,
-            ground_m: self.model.ground_level_m as f64,
-            scales: [0.0; NUM_TERMS],
-            dt_s: self.cfg.policy_dt_s(),
-            max_steps: self.cfg.max_episode_steps(),
-            resample_steps: 1,
-            push_now: false,
-            refresh_now: self
-                .global_step
-                .is_multiple_of(self.cfg.goals.refresh_steps as u64),
-            delay: self.action_delay,
-            record: false,
-        };
+        let sh = shared(
+            &self.cfg,
+            &self.model,
+            &self.map,
+            &self.edge,
+            self.global_step,
+            self.action_delay,
+        );
         // Resets are few per step: a parallel dispatch costs more than doing
         // them here, unless many environments restart at once.
         let done = self.envs.iter().filter(|e| e.done).count();
@@ -521,6 +494,36 @@ impl VecEnv {
         } else {
             envs.iter_mut().zip(obs.chunks_mut(N_OBS)).for_each(restart);
         }
+    }
+}
+
+/// The read-only context of a step at `global_step` (no control recording).
+fn shared<'a>(
+    cfg: &'a EnvConfig,
+    model: &'a TerrainModel,
+    map: &'a HeightMap,
+    edge: &'a Mask,
+    global_step: u64,
+    delay: usize,
+) -> Shared<'a> {
+    let dt_s = cfg.policy_dt_s();
+    let rd = &cfg.randomization;
+    let push_every = (rd.push_interval_s / dt_s).ceil().max(1.0) as u64;
+    Shared {
+        cfg,
+        layout: &model.layout,
+        buckets: &model.buckets,
+        map,
+        edge,
+        ground_m: model.ground_level_m as f64,
+        scales: rewards::scaled(&cfg.rewards, dt_s),
+        dt_s,
+        max_steps: cfg.max_episode_steps(),
+        resample_steps: (cfg.episode.command_resample_s / dt_s).round().max(1.0) as u32,
+        push_now: rd.push && global_step.is_multiple_of(push_every),
+        refresh_now: global_step.is_multiple_of(cfg.goals.refresh_steps as u64),
+        delay,
+        record: false,
     }
 }
 

@@ -374,6 +374,23 @@ pub fn load_npy(path: &Path) -> Result<HeightMap> {
     map_from_sidecar(path, &sidecar, nx, ny, heights)
 }
 
+/// Writes an n-d `.npy` array of `values` (row-major), atomically.
+fn write_npy<T: npyz::AutoSerialize>(
+    path: &Path,
+    shape: &[u64],
+    values: impl IntoIterator<Item = T>,
+) -> Result<()> {
+    write_atomic(path, |w| {
+        let mut npy = npyz::WriteOptions::new()
+            .default_dtype()
+            .shape(shape)
+            .writer(w)
+            .begin_nd()?;
+        npy.extend(values)?;
+        npy.finish()
+    })
+}
+
 /// Saves a map as a `(ny, nx)` `.npy` array plus its sidecar.
 pub fn save_npy(
     map: &HeightMap,
@@ -384,15 +401,7 @@ pub fn save_npy(
     let shape = [map.ny() as u64, map.nx() as u64];
     let sidecar = match dtype {
         NpyDtype::F32 => {
-            write_atomic(path, |w| {
-                let mut npy = npyz::WriteOptions::new()
-                    .default_dtype()
-                    .shape(&shape)
-                    .writer(w)
-                    .begin_nd()?;
-                npy.extend(map.heights_m().iter().copied())?;
-                npy.finish()
-            })?;
+            write_npy(path, &shape, map.heights_m().iter().copied())?;
             grid_sidecar(map)
         }
         NpyDtype::I16 => {
@@ -409,15 +418,7 @@ pub fn save_npy(
                     ),
                 ));
             }
-            write_atomic(path, |w| {
-                let mut npy = npyz::WriteOptions::new()
-                    .default_dtype()
-                    .shape(&shape)
-                    .writer(w)
-                    .begin_nd()?;
-                npy.extend(units.iter().map(|&u| u as i16))?;
-                npy.finish()
-            })?;
+            write_npy(path, &shape, units.iter().map(|&u| u as i16))?;
             Sidecar {
                 vertical_scale_m: Some(vertical_scale_m),
                 offset_m: Some(0.0),
