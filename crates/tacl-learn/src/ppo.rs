@@ -75,77 +75,76 @@ impl Default for PpoConfig {
 impl PpoConfig {
     /// Checks every field against its documented range.
     pub fn validate(&self) -> Result<()> {
-        let check = |field: &str, ok: bool, range: &str, v: String| {
-            if ok {
-                Ok(())
-            } else {
-                Err(LearnError::Config {
-                    field: format!("ppo.{field}"),
-                    reason: format!("{v} is outside the range {range}"),
-                })
-            }
-        };
-        check(
-            "learning_epochs",
-            (1..=100).contains(&self.learning_epochs),
-            "[1, 100]",
-            self.learning_epochs.to_string(),
-        )?;
-        check(
-            "mini_batches",
-            (1..=1024).contains(&self.mini_batches),
-            "[1, 1024]",
-            self.mini_batches.to_string(),
-        )?;
-        check(
-            "learning_rate",
-            self.learning_rate > 0.0 && self.learning_rate <= 1.0,
-            "(0, 1]",
-            self.learning_rate.to_string(),
-        )?;
-        check(
-            "desired_kl",
-            self.desired_kl > 0.0 && self.desired_kl <= 1.0,
-            "(0, 1]",
-            self.desired_kl.to_string(),
-        )?;
-        check(
-            "clip_param",
-            self.clip_param > 0.0 && self.clip_param <= 1.0,
-            "(0, 1]",
-            self.clip_param.to_string(),
-        )?;
-        check(
-            "entropy_coef",
-            (0.0..=1.0).contains(&self.entropy_coef),
-            "[0, 1]",
-            self.entropy_coef.to_string(),
-        )?;
-        check(
-            "value_loss_coef",
-            (0.0..=100.0).contains(&self.value_loss_coef),
-            "[0, 100]",
-            self.value_loss_coef.to_string(),
-        )?;
-        check(
-            "gamma",
-            self.gamma > 0.0 && self.gamma <= 1.0,
-            "(0, 1]",
-            self.gamma.to_string(),
-        )?;
-        check(
-            "lam",
-            (0.0..=1.0).contains(&self.lam),
-            "[0, 1]",
-            self.lam.to_string(),
-        )?;
-        check(
-            "max_grad_norm",
-            self.max_grad_norm > 0.0 && self.max_grad_norm <= 1000.0,
-            "(0, 1000]",
-            self.max_grad_norm.to_string(),
-        )?;
-        Ok(())
+        let unit_open = |v: f64| v > 0.0 && v <= 1.0;
+        let checks: [(&str, bool, &str, String); 10] = [
+            (
+                "learning_epochs",
+                (1..=100).contains(&self.learning_epochs),
+                "[1, 100]",
+                self.learning_epochs.to_string(),
+            ),
+            (
+                "mini_batches",
+                (1..=1024).contains(&self.mini_batches),
+                "[1, 1024]",
+                self.mini_batches.to_string(),
+            ),
+            (
+                "learning_rate",
+                unit_open(self.learning_rate),
+                "(0, 1]",
+                self.learning_rate.to_string(),
+            ),
+            (
+                "desired_kl",
+                unit_open(self.desired_kl),
+                "(0, 1]",
+                self.desired_kl.to_string(),
+            ),
+            (
+                "clip_param",
+                unit_open(self.clip_param),
+                "(0, 1]",
+                self.clip_param.to_string(),
+            ),
+            (
+                "entropy_coef",
+                (0.0..=1.0).contains(&self.entropy_coef),
+                "[0, 1]",
+                self.entropy_coef.to_string(),
+            ),
+            (
+                "value_loss_coef",
+                (0.0..=100.0).contains(&self.value_loss_coef),
+                "[0, 100]",
+                self.value_loss_coef.to_string(),
+            ),
+            (
+                "gamma",
+                unit_open(self.gamma),
+                "(0, 1]",
+                self.gamma.to_string(),
+            ),
+            (
+                "lam",
+                (0.0..=1.0).contains(&self.lam),
+                "[0, 1]",
+                self.lam.to_string(),
+            ),
+            (
+                "max_grad_norm",
+                self.max_grad_norm > 0.0 && self.max_grad_norm <= 1000.0,
+                "(0, 1000]",
+                self.max_grad_norm.to_string(),
+            ),
+        ];
+        match checks.into_iter().find(|c| !c.1) {
+            Some((field, _, range, v)) => Err(LearnError::Config {
+                field: format!("ppo.{field}"),
+                reason: format!("{v} is outside the range {range}"),
+            }),
+            None => Ok(()),
+        }
     }
 }
 

@@ -54,3 +54,22 @@ fn teacher_weights_round_trip_through_safetensors() {
         "a checkpoint of another shape must not load"
     );
 }
+
+#[test]
+fn out_of_range_hyper_parameters_are_named() {
+    let cfg = PpoConfig {
+        gamma: 1.5,
+        ..Default::default()
+    };
+    let e = Ppo::new(
+        ObsLayout::TEACHER,
+        12,
+        &PolicyConfig::default(),
+        cfg,
+        Device::Cpu,
+    )
+    .err()
+    .unwrap()
+    .to_string();
+    assert!(e.contains("ppo.gamma") && e.contains("(0, 1]"), "{e}");
+}
