@@ -104,3 +104,22 @@ fn bench_sim_refuses_a_bad_robot_or_config() {
         "{e}"
     );
 }
+
+#[test]
+fn bench_ppo_names_a_missing_python() {
+    let o = tacl(&[
+        "bench",
+        "ppo",
+        "--envs",
+        "4",
+        "--steps",
+        "2",
+        "--threads",
+        "1",
+        "--python",
+        "/nonexistent/python",
+    ]);
+    assert!(!o.status.success());
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("/nonexistent/python"), "{e}");
+}

@@ -73,3 +73,13 @@ fn out_of_range_hyper_parameters_are_named() {
     .to_string();
     assert!(e.contains("ppo.gamma") && e.contains("(0, 1]"), "{e}");
 }
+
+#[test]
+fn the_update_benchmark_reports_consistent_figures() {
+    let r = tacl_learn::bench::ppo_update(8, 4, 1, 1).unwrap();
+    assert_eq!(r.batch, 32);
+    assert!(r.seconds > 0.0 && r.samples_per_s > 0.0);
+    let flops = r.samples_per_s * r.flops_per_sample / 1e9;
+    assert!((flops - r.gflops).abs() < 1e-9 * flops.max(1.0));
+    assert!(tacl_learn::bench::matmul_peak_gflops(64, 1) > 0.0);
+}
