@@ -11,7 +11,7 @@ use tch::{Device, Kind, Tensor};
 use crate::Result;
 use crate::modules::{ObsLayout, PolicyConfig};
 use crate::ppo::{Ppo, PpoConfig};
-use crate::storage::{RolloutStorage, Transition};
+use crate::storage::RolloutStorage;
 
 /// Figures of one timed update.
 #[derive(Clone, Debug, Serialize)]
@@ -79,23 +79,9 @@ pub fn ppo_update(envs: usize, steps: usize, threads: usize, seed: u64) -> Resul
             .iter_mut()
             .for_each(|d| *d = rng.random::<f32>() < 0.001);
         let out = ppo.act(&obs, false);
-        storage.add(
-            &Transition {
-                obs: &obs,
-                actions: &out.actions,
-                rewards: &rewards,
-                dones: &dones,
-                time_outs: &dones,
-                values: &out.values,
-                log_probs: &out.log_probs,
-                mu: &out.mu,
-                sigma: &out.sigma,
-            },
-            cfg.gamma as f32,
-        );
+        ppo.record(&mut storage, &obs, &out, &rewards, &dones, &dones);
     }
-    let last = ppo.values(&obs);
-    storage.compute_returns(&last, cfg.gamma as f32, cfg.lam as f32);
+    ppo.finish_rollout(&mut storage, &obs);
     ppo.update(&storage, &mut rng);
     let t = Instant::now();
     ppo.update(&storage, &mut rng);

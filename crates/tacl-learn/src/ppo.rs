@@ -11,7 +11,7 @@ use tch::{Device, Kind, Tensor};
 
 use crate::error::{LearnError, Result};
 use crate::modules::{ActorCritic, ObsLayout, PolicyConfig};
-use crate::storage::RolloutStorage;
+use crate::storage::{RolloutStorage, Transition};
 
 /// PPO hyper-parameters; defaults are the reference's (section 3.2).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -310,6 +310,38 @@ impl Ppo {
     /// Critic values for `obs`.
     pub fn values(&self, obs: &[f32]) -> Vec<f32> {
         tch::no_grad(|| to_vec(&self.ac.value(&self.tensor(obs, self.ac.layout.num_obs()))))
+    }
+
+    /// Stores one step taken with `out` (what [`Self::act`] returned for `obs`),
+    /// with this learner's discount for the time-out bootstrap.
+    pub fn record(
+        &self,
+        storage: &mut RolloutStorage,
+        obs: &[f32],
+        out: &ActOutput,
+        rewards: &[f32],
+        dones: &[bool],
+        time_outs: &[bool],
+    ) {
+        let t = Transition {
+            obs,
+            actions: &out.actions,
+            rewards,
+            dones,
+            time_outs,
+            values: &out.values,
+            log_probs: &out.log_probs,
+            mu: &out.mu,
+            sigma: &out.sigma,
+        };
+        storage.add(&t, self.cfg.gamma as f32);
+    }
+
+    /// Computes the returns of a full `storage` from the observations that
+    /// follow its last step.
+    pub fn finish_rollout(&self, storage: &mut RolloutStorage, last_obs: &[f32]) {
+        let last = self.values(last_obs);
+        storage.compute_returns(&last, self.cfg.gamma as f32, self.cfg.lam as f32);
     }
 
     /// One update over `storage` (returns already computed); minibatches come

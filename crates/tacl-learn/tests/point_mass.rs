@@ -5,7 +5,7 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use tacl_learn::tch::Device;
-use tacl_learn::{ObsLayout, PolicyConfig, Ppo, PpoConfig, RolloutStorage, Transition};
+use tacl_learn::{ObsLayout, PolicyConfig, Ppo, PpoConfig, RolloutStorage};
 
 const ENVS: usize = 64;
 const STEPS: usize = 32;
@@ -110,23 +110,9 @@ fn ppo_learns_to_reach_a_target_with_a_point_mass() {
             let out = ppo.act(&obs, false);
             env.step(&out.actions, &mut rewards, &mut dones);
             sum += rewards.iter().sum::<f32>();
-            storage.add(
-                &Transition {
-                    obs: &obs,
-                    actions: &out.actions,
-                    rewards: &rewards,
-                    dones: &dones,
-                    time_outs: &dones,
-                    values: &out.values,
-                    log_probs: &out.log_probs,
-                    mu: &out.mu,
-                    sigma: &out.sigma,
-                },
-                cfg.gamma as f32,
-            );
+            ppo.record(&mut storage, &obs, &out, &rewards, &dones, &dones);
         }
-        let last = ppo.values(&env.obs());
-        storage.compute_returns(&last, cfg.gamma as f32, cfg.lam as f32);
+        ppo.finish_rollout(&mut storage, &env.obs());
         ppo.update(&storage, &mut rng);
         mean_rewards.push(sum / (STEPS * ENVS) as f32);
     }
