@@ -2,7 +2,6 @@
 
 mod commands;
 mod output;
-mod tasks;
 
 use clap::{Parser, Subcommand};
 
@@ -22,6 +21,10 @@ enum Command {
     Map(commands::map::MapArgs),
     /// Run the main job on its embedded default and write a report.
     Demo(commands::demo::DemoArgs),
+    /// Train a policy: `tacl train --config run.toml --out runs/name`.
+    Train(commands::train::TrainArgs),
+    /// Export a run's actor as ONNX.
+    Export(commands::export::ExportArgs),
     /// Benchmarks that print their figures (speed of the simulator, ...).
     Bench(commands::bench::BenchArgs),
 }
@@ -31,6 +34,8 @@ fn main() -> std::process::ExitCode {
     let result = match &cli.command {
         Command::Map(a) => commands::map::run(a),
         Command::Demo(a) => commands::demo::run(a),
+        Command::Train(a) => commands::train::run(a),
+        Command::Export(a) => commands::export::run(a),
         Command::Bench(a) => commands::bench::run(a),
     };
     match result {

@@ -61,7 +61,12 @@ pub fn ppo_update(envs: usize, steps: usize, threads: usize, seed: u64) -> Resul
     tch::manual_seed(seed as i64);
     let layout = ObsLayout::TEACHER;
     let policy = PolicyConfig::default();
-    let cfg = PpoConfig::default();
+    // Plain PPO, as the PyTorch script: no estimator, no DAgger.
+    let cfg = PpoConfig {
+        estimator: false,
+        dagger_update_freq: 0,
+        ..PpoConfig::default()
+    };
     let mut ppo = Ppo::new(layout, 12, &policy, cfg.clone(), Device::Cpu)?;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let n_obs = layout.num_obs();

@@ -11,6 +11,14 @@ pub enum LearnError {
         /// What is wrong, with the range.
         reason: String,
     },
+    /// A checkpoint file that cannot be used.
+    #[error("checkpoint {path}: {reason}")]
+    Checkpoint {
+        /// The file.
+        path: String,
+        /// What is wrong.
+        reason: String,
+    },
     /// libtorch reported an error.
     #[error("libtorch: {0}")]
     Torch(String),

@@ -10,12 +10,14 @@
 
 pub mod bench;
 pub mod error;
+pub mod export;
 pub mod modules;
+pub mod optim;
 pub mod ppo;
 pub mod storage;
 
 pub use error::{LearnError, Result};
-pub use modules::{ActorCritic, ObsLayout, PolicyConfig};
+pub use modules::{ActorCritic, Estimator, ObsLayout, PolicyConfig};
 pub use ppo::{Ppo, PpoConfig, UpdateStats};
 pub use storage::{RolloutStorage, Transition};
 /// Re-export of the framework, so dependants use the same version.

@@ -59,6 +59,8 @@ pub struct PolicyConfig {
     pub priv_encoder: Vec<i64>,
     /// Initial action standard deviation.
     pub init_noise_std: f64,
+    /// Estimator hidden sizes (proprio -> privileged explicit state).
+    pub estimator_hidden: Vec<i64>,
 }
 
 impl Default for PolicyConfig {
@@ -69,6 +71,7 @@ impl Default for PolicyConfig {
             scan_encoder: vec![128, 64, 32],
             priv_encoder: vec![64, 20],
             init_noise_std: 1.0,
+            estimator_hidden: vec![128, 64],
         }
     }
 }
@@ -279,6 +282,11 @@ impl ActorCritic {
         Some((enc.forward(&pl), hist_enc.forward(&hist)))
     }
 
+    /// Whether the actor has a history encoder (DAgger).
+    pub fn has_history_encoder(&self) -> bool {
+        self.history_encoder.is_some()
+    }
+
     /// Critic value, shape `[n]`.
     pub fn value(&self, obs: &Tensor) -> Tensor {
         obs.apply(&self.critic).squeeze_dim(1)
@@ -297,5 +305,51 @@ impl ActorCritic {
     pub fn entropy(&self, n: i64) -> Tensor {
         let e = (0.5 + 0.5 * (2.0 * std::f64::consts::PI).ln()) + self.std.log();
         e.sum(Kind::Float).expand([n], false)
+    }
+}
+
+/// The state estimator of section 3.1: an MLP from the current proprio to the
+/// privileged explicit state (base velocity and the like), trained by MSE; with
+/// `train_with_estimated_states` the rollouts act on its output.
+#[derive(Debug)]
+pub struct Estimator {
+    net: nn::Sequential,
+    layout: ObsLayout,
+}
+
+impl Estimator {
+    /// Builds the estimator under `p` (parameter names `estimator.*`).
+    pub fn new(p: &nn::Path, layout: ObsLayout, hidden: &[i64]) -> Self {
+        let net = mlp(
+            p / "estimator",
+            layout.n_proprio as i64,
+            hidden,
+            None,
+            Some(layout.n_priv_explicit as i64),
+        );
+        Self { net, layout }
+    }
+
+    /// Predicted privileged explicit state of `obs` (`n x num_obs`).
+    pub fn predict(&self, obs: &Tensor) -> Tensor {
+        obs.narrow(1, 0, self.layout.n_proprio as i64)
+            .apply(&self.net)
+    }
+
+    /// The true privileged explicit state in `obs`.
+    pub fn target(&self, obs: &Tensor) -> Tensor {
+        let at = (self.layout.n_proprio + self.layout.n_scan) as i64;
+        obs.narrow(1, at, self.layout.n_priv_explicit as i64)
+    }
+
+    /// `obs` with its privileged explicit part replaced by the prediction.
+    pub fn substitute(&self, obs: &Tensor) -> Tensor {
+        let l = &self.layout;
+        let at = (l.n_proprio + l.n_scan) as i64;
+        let est = self.predict(obs);
+        let head = obs.narrow(1, 0, at);
+        let tail_at = at + l.n_priv_explicit as i64;
+        let tail = obs.narrow(1, tail_at, l.num_obs() as i64 - tail_at);
+        Tensor::cat(&[head, est, tail], 1)
     }
 }

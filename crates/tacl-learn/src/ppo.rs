@@ -6,11 +6,12 @@
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
-use tch::nn::{self, OptimizerConfig};
+use tch::nn;
 use tch::{Device, Kind, Tensor};
 
 use crate::error::{LearnError, Result};
-use crate::modules::{ActorCritic, ObsLayout, PolicyConfig};
+use crate::modules::{ActorCritic, Estimator, ObsLayout, PolicyConfig};
+use crate::optim::Adam;
 use crate::storage::{RolloutStorage, Transition};
 
 /// PPO hyper-parameters; defaults are the reference's (section 3.2).
@@ -41,6 +42,31 @@ pub struct PpoConfig {
     pub lam: f64,
     /// Gradient-norm clip. Range (0, 1000].
     pub max_grad_norm: f64,
+    /// Train the state estimator and act on its estimate of the privileged
+    /// explicit state during rollouts (reference `train_with_estimated_states`).
+    /// Needs a layout with a privileged explicit part.
+    pub estimator: bool,
+    /// Estimator learning rate (own Adam). Range (0, 1].
+    pub estimator_learning_rate: f64,
+    /// Every this many iterations the rollout acts with the history encoder and
+    /// a DAgger update follows (reference `dagger_update_freq`); 0 turns the
+    /// history encoder off. Range [0, 100000].
+    pub dagger_update_freq: usize,
+    /// History-encoder learning rate (own Adam). Range (0, 1].
+    pub dagger_learning_rate: f64,
+    /// `[c0, c1, start, span]`: the weight of `||z_priv - sg(z_hist)||` in the
+    /// main loss is `c0 + (c1 - c0) clip((counter - start) / span, 0, 1)`, the
+    /// counter growing by one per update and per DAgger update (reference
+    /// `priv_reg_coef_schedual`, which divides by its last entry, as here).
+    pub priv_reg_coef_schedule: [f64; 4],
+    /// Store the rollout policy's mean and log-probability as evaluated on the
+    /// true privileged state with the privileged latent, which is what the
+    /// update re-evaluates. The reference (false) stores them from the input
+    /// the actions were sampled with (estimated state, history latent on DAgger
+    /// iterations), so its KL and ratios measure that mismatch as well as the
+    /// update: here that KL (0.1-8 early on) pinned the adaptive learning
+    /// rate at its floor of 1e-5 and nothing was learnt.
+    pub old_policy_on_true_states: bool,
 }
 
 /// Learning-rate schedule.
@@ -68,6 +94,12 @@ impl Default for PpoConfig {
             gamma: 0.99,
             lam: 0.95,
             max_grad_norm: 1.0,
+            estimator: true,
+            estimator_learning_rate: 1e-4,
+            dagger_update_freq: 20,
+            dagger_learning_rate: 2e-4,
+            priv_reg_coef_schedule: [0.0, 0.1, 2000.0, 3000.0],
+            old_policy_on_true_states: true,
         }
     }
 }
@@ -76,7 +108,8 @@ impl PpoConfig {
     /// Checks every field against its documented range.
     pub fn validate(&self) -> Result<()> {
         let unit_open = |v: f64| v > 0.0 && v <= 1.0;
-        let checks: [(&str, bool, &str, String); 10] = [
+        let [c0, c1, start, span] = self.priv_reg_coef_schedule;
+        let checks: [(&str, bool, &str, String); 14] = [
             (
                 "learning_epochs",
                 (1..=100).contains(&self.learning_epochs),
@@ -136,6 +169,30 @@ impl PpoConfig {
                 self.max_grad_norm > 0.0 && self.max_grad_norm <= 1000.0,
                 "(0, 1000]",
                 self.max_grad_norm.to_string(),
+            ),
+            (
+                "estimator_learning_rate",
+                unit_open(self.estimator_learning_rate),
+                "(0, 1]",
+                self.estimator_learning_rate.to_string(),
+            ),
+            (
+                "dagger_update_freq",
+                self.dagger_update_freq <= 100_000,
+                "[0, 100000]",
+                self.dagger_update_freq.to_string(),
+            ),
+            (
+                "dagger_learning_rate",
+                unit_open(self.dagger_learning_rate),
+                "(0, 1]",
+                self.dagger_learning_rate.to_string(),
+            ),
+            (
+                "priv_reg_coef_schedule",
+                [c0, c1].iter().all(|c| (0.0..=10.0).contains(c)) && start >= 0.0 && span > 0.0,
+                "coefficients in [0, 10], start >= 0, span > 0",
+                format!("{:?}", self.priv_reg_coef_schedule),
             ),
         ];
         match checks.into_iter().find(|c| !c.1) {
@@ -208,6 +265,14 @@ pub struct UpdateStats {
     pub learning_rate: f64,
     /// Mean action standard deviation.
     pub action_std: f64,
+    /// Mean estimator MSE (0 without the estimator).
+    pub estimator_loss: f64,
+    /// Mean privileged-latent regularisation term (0 while its weight is 0).
+    pub priv_reg_loss: f64,
+    /// Weight of that term in this update.
+    pub priv_reg_coef: f64,
+    /// Minibatch steps skipped because a gradient was not finite.
+    pub skipped_steps: u64,
 }
 
 /// What the policy does for a batch of observations.
@@ -225,17 +290,24 @@ pub struct ActOutput {
     pub sigma: Vec<f32>,
 }
 
-/// The learner: actor-critic, optimiser and hyper-parameters.
+/// The learner: actor-critic, estimator, optimisers and hyper-parameters.
 pub struct Ppo {
     /// Parameters (saved and loaded as safetensors).
     pub vs: nn::VarStore,
     /// Networks.
     pub ac: ActorCritic,
-    opt: nn::Optimizer,
+    /// State estimator, when [`PpoConfig::estimator`] is on.
+    pub estimator: Option<Estimator>,
+    opt: Adam,
+    est_opt: Option<Adam>,
+    hist_opt: Option<Adam>,
     /// Hyper-parameters.
     pub cfg: PpoConfig,
     /// Current learning rate.
     pub learning_rate: f64,
+    /// Updates and DAgger updates so far (drives the privileged-latent
+    /// regularisation schedule).
+    pub counter: u64,
 }
 
 fn to_vec(t: &Tensor) -> Vec<f32> {
@@ -245,6 +317,14 @@ fn to_vec(t: &Tensor) -> Vec<f32> {
         .contiguous()
         .view([-1]);
     Vec::<f32>::try_from(&t).expect("float tensor")
+}
+
+/// The parameters of `vs` whose names start with one of `prefixes`.
+fn params_under(vs: &nn::VarStore, prefixes: &[&str]) -> Vec<(String, Tensor)> {
+    vs.variables()
+        .into_iter()
+        .filter(|(n, _)| prefixes.iter().any(|p| n.starts_with(p)))
+        .collect()
 }
 
 impl Ppo {
@@ -257,18 +337,47 @@ impl Ppo {
         device: Device,
     ) -> Result<Self> {
         cfg.validate()?;
+        if cfg.estimator && layout.n_priv_explicit == 0 {
+            return Err(LearnError::Config {
+                field: "ppo.estimator".into(),
+                reason: "the observation has no privileged explicit part to estimate".into(),
+            });
+        }
         let vs = nn::VarStore::new(device);
         let ac = ActorCritic::new(&vs.root(), layout, num_actions, policy);
-        let opt = nn::Adam::default()
-            .build(&vs, cfg.learning_rate)
-            .map_err(|e| LearnError::Torch(e.to_string()))?;
+        let estimator = cfg
+            .estimator
+            .then(|| Estimator::new(&vs.root(), layout, &policy.estimator_hidden));
+        // The main optimiser covers the whole actor-critic (as the reference's
+        // `actor_critic.parameters()`); the history encoder gets no gradient
+        // from the main loss, only from the DAgger step.
+        let opt = Adam::new(
+            params_under(&vs, &["actor.", "critic.", "std"]),
+            cfg.learning_rate,
+        );
+        let est_opt = cfg.estimator.then(|| {
+            Adam::new(
+                params_under(&vs, &["estimator."]),
+                cfg.estimator_learning_rate,
+            )
+        });
+        let hist_opt = (cfg.dagger_update_freq > 0 && ac.has_history_encoder()).then(|| {
+            Adam::new(
+                params_under(&vs, &["actor.history_encoder."]),
+                cfg.dagger_learning_rate,
+            )
+        });
         let learning_rate = cfg.learning_rate;
         Ok(Self {
             vs,
             ac,
+            estimator,
             opt,
+            est_opt,
+            hist_opt,
             cfg,
             learning_rate,
+            counter: 0,
         })
     }
 
@@ -278,13 +387,31 @@ impl Ppo {
             .to_device(self.vs.device())
     }
 
-    /// Samples actions for `obs` (`n x num_obs`); no gradients.
+    /// Whether iteration `it` acts with the history encoder and is followed
+    /// by a DAgger update.
+    pub fn is_dagger_iteration(&self, it: u64) -> bool {
+        self.hist_opt.is_some() && it.is_multiple_of(self.cfg.dagger_update_freq as u64)
+    }
+
+    /// Samples actions for `obs` (`n x num_obs`); no gradients. With the
+    /// estimator on, the actor sees the estimated privileged explicit state
+    /// and the critic the true one (as the reference).
     pub fn act(&self, obs: &[f32], hist_encoding: bool) -> ActOutput {
         tch::no_grad(|| {
             let o = self.tensor(obs, self.ac.layout.num_obs());
-            let mean = self.ac.actor_mean(&o, hist_encoding);
-            let std = self.ac.std.expand_as(&mean);
-            let actions = &mean + &std * mean.randn_like();
+            let o_actor = match &self.estimator {
+                Some(e) => e.substitute(&o),
+                None => o.shallow_clone(),
+            };
+            let sample_mean = self.ac.actor_mean(&o_actor, hist_encoding);
+            let std = self.ac.std.expand_as(&sample_mean);
+            let actions = &sample_mean + &std * sample_mean.randn_like();
+            let mismatch = self.estimator.is_some() || hist_encoding;
+            let mean = if self.cfg.old_policy_on_true_states && mismatch {
+                self.ac.actor_mean(&o, false)
+            } else {
+                sample_mean
+            };
             let log_probs = self.ac.log_prob(&mean, &actions);
             ActOutput {
                 actions: to_vec(&actions),
@@ -296,7 +423,22 @@ impl Ppo {
         })
     }
 
-    /// Action means for `obs` (deterministic policy).
+    /// The deployed policy's action means for `obs`: the estimator's
+    /// privileged explicit state when there is one, the privileged-encoder
+    /// latent (what [`crate::export::actor_onnx`] writes).
+    pub fn act_deterministic(&self, obs: &[f32]) -> Vec<f32> {
+        tch::no_grad(|| {
+            let o = self.tensor(obs, self.ac.layout.num_obs());
+            let o = match &self.estimator {
+                Some(e) => e.substitute(&o),
+                None => o,
+            };
+            to_vec(&self.ac.actor_mean(&o, false))
+        })
+    }
+
+    /// Action means for `obs` (deterministic policy on the observation as
+    /// given).
     pub fn act_inference(&self, obs: &[f32]) -> Vec<f32> {
         tch::no_grad(|| {
             to_vec(
@@ -344,6 +486,13 @@ impl Ppo {
         storage.compute_returns(&last, self.cfg.gamma as f32, self.cfg.lam as f32);
     }
 
+    /// The weight of the privileged-latent regularisation now.
+    pub fn priv_reg_coef(&self) -> f64 {
+        let [c0, c1, start, span] = self.cfg.priv_reg_coef_schedule;
+        let f = ((self.counter as f64 - start) / span).clamp(0.0, 1.0);
+        c0 + (c1 - c0) * f
+    }
+
     /// One update over `storage` (returns already computed); minibatches come
     /// from one permutation drawn from `rng`, reused for every epoch.
     pub fn update(&mut self, storage: &RolloutStorage, rng: &mut ChaCha8Rng) -> UpdateStats {
@@ -359,9 +508,9 @@ impl Ppo {
         let returns = flat(&storage.returns);
         let adv = flat(&storage.advantages);
         let adv = (&adv - adv.mean(Kind::Float)) / (adv.std(true) + 1e-8);
-        let mut perm: Vec<i64> = (0..n as i64).collect();
-        perm.shuffle(rng);
+        let perm = permutation(n, rng);
         let batch = n / self.cfg.mini_batches;
+        let reg_coef = self.priv_reg_coef();
         let mut stats = UpdateStats::default();
         let mut updates = 0.0;
         for _ in 0..self.cfg.learning_epochs {
@@ -394,7 +543,7 @@ impl Ppo {
                     } else if kl > 0.0 && kl < self.cfg.desired_kl / 2.0 {
                         self.learning_rate = (self.learning_rate * 1.5).min(1e-2);
                     }
-                    self.opt.set_lr(self.learning_rate);
+                    self.opt.lr = self.learning_rate;
                 }
                 let (olp, a_mb, ov, r) = (
                     old_log_prob.index_select(0, &idx),
@@ -415,10 +564,36 @@ impl Ppo {
                     self.cfg.clip_param,
                     self.cfg.use_clipped_value_loss,
                 );
-                let loss = &surrogate + self.cfg.value_loss_coef * &value_loss
+                let mut loss = &surrogate + self.cfg.value_loss_coef * &value_loss
                     - self.cfg.entropy_coef * &entropy;
-                self.opt
-                    .backward_step_clip_norm(&loss, self.cfg.max_grad_norm);
+                if reg_coef > 0.0
+                    && let Some((z_priv, z_hist)) = self.ac.latents(&o)
+                {
+                    let reg = (z_priv - z_hist.detach())
+                        .norm_scalaropt_dim(2, [1], false)
+                        .mean(Kind::Float);
+                    stats.priv_reg_loss += reg.double_value(&[]);
+                    loss += reg * reg_coef;
+                }
+                self.opt.zero_grad();
+                loss.backward();
+                if self.opt.clip_grad_norm(self.cfg.max_grad_norm).is_finite() {
+                    self.opt.step();
+                } else {
+                    // One bad minibatch must not poison every weight.
+                    stats.skipped_steps += 1;
+                }
+                if let (Some(est), Some(eo)) = (&self.estimator, &mut self.est_opt) {
+                    let est_loss = (est.predict(&o) - est.target(&o))
+                        .square()
+                        .mean(Kind::Float);
+                    eo.zero_grad();
+                    est_loss.backward();
+                    if eo.clip_grad_norm(self.cfg.max_grad_norm).is_finite() {
+                        eo.step();
+                    }
+                    stats.estimator_loss += est_loss.double_value(&[]);
+                }
                 stats.surrogate_loss += surrogate.double_value(&[]);
                 stats.value_loss += value_loss.double_value(&[]);
                 stats.entropy += entropy.double_value(&[]);
@@ -426,14 +601,113 @@ impl Ppo {
                 updates += 1.0;
             }
         }
+        self.counter += 1;
         stats.surrogate_loss /= updates;
         stats.value_loss /= updates;
         stats.entropy /= updates;
         stats.kl /= updates;
+        stats.estimator_loss /= updates;
+        stats.priv_reg_loss /= updates;
+        stats.priv_reg_coef = reg_coef;
         stats.learning_rate = self.learning_rate;
         stats.action_std = self.ac.std.mean(Kind::Float).double_value(&[]);
         stats
     }
+
+    /// The DAgger step of the reference (`update_dagger`): the same epochs x
+    /// minibatches over `storage`, training only the history encoder towards
+    /// the privileged encoder's latent. Returns the mean latent distance, or
+    /// `None` without a history encoder.
+    pub fn update_dagger(&mut self, storage: &RolloutStorage, rng: &mut ChaCha8Rng) -> Option<f64> {
+        let opt = self.hist_opt.as_mut()?;
+        let n = storage.steps * storage.envs;
+        let obs = Tensor::from_slice(&storage.obs)
+            .view([-1, storage.obs_dim as i64])
+            .to_device(self.vs.device());
+        let perm = permutation(n, rng);
+        let batch = n / self.cfg.mini_batches;
+        let (mut total, mut count) = (0.0, 0.0);
+        for _ in 0..self.cfg.learning_epochs {
+            for m in 0..self.cfg.mini_batches {
+                let idx = Tensor::from_slice(&perm[m * batch..(m + 1) * batch])
+                    .to_device(self.vs.device());
+                let o = obs.index_select(0, &idx);
+                let (z_priv, z_hist) = self.ac.latents(&o)?;
+                let loss = (z_priv.detach() - z_hist)
+                    .norm_scalaropt_dim(2, [1], false)
+                    .mean(Kind::Float);
+                opt.zero_grad();
+                loss.backward();
+                if opt.clip_grad_norm(self.cfg.max_grad_norm).is_finite() {
+                    opt.step();
+                }
+                total += loss.double_value(&[]);
+                count += 1.0;
+            }
+        }
+        self.counter += 1;
+        Some(total / count)
+    }
+
+    /// Writes the optimiser state (moments, learning rate, counter) to
+    /// `path` as safetensors; the weights go through [`Self::vs`].
+    pub fn save_optimizer(&self, path: &std::path::Path) -> Result<()> {
+        let mut t = self.opt.state("main");
+        if let Some(o) = &self.est_opt {
+            t.extend(o.state("estimator"));
+        }
+        if let Some(o) = &self.hist_opt {
+            t.extend(o.state("history"));
+        }
+        t.push((
+            "learning_rate".into(),
+            Tensor::from_slice(&[self.learning_rate]),
+        ));
+        t.push(("counter".into(), Tensor::from_slice(&[self.counter as i64])));
+        Tensor::write_safetensors(&t, path).map_err(|e| LearnError::Torch(e.to_string()))
+    }
+
+    /// Restores what [`Self::save_optimizer`] wrote.
+    pub fn load_optimizer(&mut self, path: &std::path::Path) -> Result<()> {
+        let bad = |reason: String| LearnError::Checkpoint {
+            path: path.display().to_string(),
+            reason,
+        };
+        let tensors: std::collections::HashMap<String, Tensor> = Tensor::read_safetensors(path)
+            .map_err(|e| bad(e.to_string()))?
+            .into_iter()
+            .collect();
+        self.opt.load_state("main", &tensors).map_err(bad)?;
+        if let Some(o) = &mut self.est_opt {
+            o.load_state("estimator", &tensors).map_err(bad)?;
+        }
+        if let Some(o) = &mut self.hist_opt {
+            o.load_state("history", &tensors).map_err(bad)?;
+        }
+        let get = |k: &str| {
+            tensors
+                .get(k)
+                .ok_or_else(|| bad(format!("`{k}` is missing")))
+        };
+        self.learning_rate = get("learning_rate")?.double_value(&[0]);
+        self.counter = get("counter")?.int64_value(&[0]) as u64;
+        Ok(())
+    }
+
+    /// Loads weights from a safetensors file, naming the file and the
+    /// mismatch when the network has another shape.
+    pub fn load_weights(&mut self, path: &std::path::Path) -> Result<()> {
+        self.vs.load(path).map_err(|e| LearnError::Checkpoint {
+            path: path.display().to_string(),
+            reason: e.to_string(),
+        })
+    }
+}
+
+fn permutation(n: usize, rng: &mut ChaCha8Rng) -> Vec<i64> {
+    let mut perm: Vec<i64> = (0..n as i64).collect();
+    perm.shuffle(rng);
+    perm
 }
 
 #[cfg(test)]

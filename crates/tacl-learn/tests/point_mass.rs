@@ -90,10 +90,12 @@ fn ppo_learns_to_reach_a_target_with_a_point_mass() {
         scan_encoder: vec![],
         priv_encoder: vec![],
         init_noise_std: 1.0,
+        ..Default::default()
     };
     let cfg = PpoConfig {
         learning_rate: 1e-3,
         entropy_coef: 0.0,
+        estimator: false,
         ..Default::default()
     };
     let mut ppo = Ppo::new(layout, 2, &policy, cfg.clone(), Device::Cpu).unwrap();

@@ -183,9 +183,7 @@ impl VecEnv {
         let envs = (0..num_envs)
             .map(|i| {
                 let bucket = i % model.models.len();
-                let mut env_rng = ChaCha8Rng::seed_from_u64(
-                    seed ^ (0x5EED_0000_0000 + i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15),
-                );
+                let mut env_rng = ChaCha8Rng::seed_from_u64(env_seed(seed, i));
                 let mut kp_factor = [1.0; NUM_JOINTS];
                 let mut kd_factor = [1.0; NUM_JOINTS];
                 if dr.motor_strength {
@@ -401,6 +399,20 @@ impl VecEnv {
         Ok(())
     }
 
+    /// Starts every environment afresh as if just built with `seed` for its
+    /// per-environment draws (commands, reset angles, random episode start):
+    /// the state afterwards depends only on the construction, `seed` and
+    /// `tasks`. The runner restarts at every checkpoint, so that a resumed
+    /// run continues exactly as the uninterrupted one.
+    pub fn restart(&mut self, seed: u64, tasks: &mut dyn TaskSource) -> Result<()> {
+        for (i, e) in self.envs.iter_mut().enumerate() {
+            e.rng = ChaCha8Rng::seed_from_u64(env_seed(seed, i));
+            e.first_reset = true;
+        }
+        self.global_step = 0;
+        self.reset(tasks)
+    }
+
     /// Applies `actions` (`num_envs x 12`, policy order) for one policy step.
     pub fn step(&mut self, actions: &[f32], tasks: &mut dyn TaskSource) -> Result<()> {
         let n = self.envs.len();
@@ -495,6 +507,11 @@ impl VecEnv {
             envs.iter_mut().zip(obs.chunks_mut(N_OBS)).for_each(restart);
         }
     }
+}
+
+/// The seed of environment `i`'s generator.
+fn env_seed(seed: u64, i: usize) -> u64 {
+    seed ^ (0x5EED_0000_0000 + i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
 }
 
 /// The read-only context of a step at `global_step` (no control recording).
@@ -785,12 +802,18 @@ impl EnvState {
             .is_none_or(|lv| lv > sh.cfg.rewards.feet_edge_min_level);
         st.flat_class = false;
         st.dt_s = sh.dt_s;
-        let r = rewards::evaluate(
+        let mut r = rewards::evaluate(
             st,
             &sh.scales,
             sh.cfg.rewards.only_positive_rewards,
             &mut self.step_terms,
         );
+        // A diverged state has no meaningful reward; a NaN here would reach
+        // the returns and, through the gradients, every weight.
+        if diverged || !r.is_finite() {
+            r = 0.0;
+            self.step_terms = [0.0; NUM_TERMS];
+        }
         self.reward = r as f32;
         self.ep_return += r;
         for k in 0..NUM_TERMS {

@@ -2,6 +2,8 @@
 //! (paper section "Task generation"; tacl-method.md "Hard energy"). It is 0
 //! exactly when a trajectory is feasible.
 
+use std::sync::Arc;
+
 use serde::{Deserialize, Serialize};
 use tacl_terrain::{HeightMap, Mask};
 
@@ -92,15 +94,21 @@ impl FeasibilityConfig {
 
 /// Evaluates `E_hard` on one map.
 #[derive(Clone, Debug)]
-pub struct HardEnergy<'a> {
-    map: &'a HeightMap,
-    traversable: &'a Mask,
+pub struct HardEnergy {
+    map: Arc<HeightMap>,
+    traversable: Arc<Mask>,
     cfg: FeasibilityConfig,
 }
 
-impl<'a> HardEnergy<'a> {
-    /// `E_hard` for trajectories on `map` with its traversable mask.
-    pub fn new(map: &'a HeightMap, traversable: &'a Mask, cfg: FeasibilityConfig) -> Result<Self> {
+impl HardEnergy {
+    /// `E_hard` for trajectories on `map` with its traversable mask (shared,
+    /// so samplers and curricula can own their rule).
+    pub fn new(
+        map: impl Into<Arc<HeightMap>>,
+        traversable: impl Into<Arc<Mask>>,
+        cfg: FeasibilityConfig,
+    ) -> Result<Self> {
+        let (map, traversable) = (map.into(), traversable.into());
         cfg.validate()?;
         Ok(Self {
             map,
@@ -110,8 +118,13 @@ impl<'a> HardEnergy<'a> {
     }
 
     /// The map.
-    pub fn map(&self) -> &'a HeightMap {
-        self.map
+    pub fn map(&self) -> &HeightMap {
+        &self.map
+    }
+
+    /// The traversable mask.
+    pub fn traversable(&self) -> &Mask {
+        &self.traversable
     }
 
     /// The configuration in force.
@@ -132,7 +145,7 @@ impl<'a> HardEnergy<'a> {
         {
             return self.cfg.off_map_penalty;
         }
-        if self.traversable.at_world(self.map, p[0], p[1]) {
+        if self.traversable.at_world(&self.map, p[0], p[1]) {
             0.0
         } else {
             self.cfg.non_traversable_penalty

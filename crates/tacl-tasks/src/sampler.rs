@@ -33,16 +33,16 @@ impl Default for SamplerConfig {
 /// Draws trajectories whose start is uniform over the traversable cells and
 /// whose every next waypoint is at a uniform heading and a uniform length
 /// within the segment limits, accepting only feasible waypoints (`E_hard = 0`).
-pub struct RandomFeasibleSampler<'a> {
-    energy: HardEnergy<'a>,
+pub struct RandomFeasibleSampler {
+    energy: HardEnergy,
     cfg: SamplerConfig,
     starts: Vec<[f32; 2]>,
     next_id: u64,
 }
 
-impl<'a> RandomFeasibleSampler<'a> {
+impl RandomFeasibleSampler {
     /// A sampler under `energy`'s map, mask and limits.
-    pub fn new(energy: HardEnergy<'a>, cfg: SamplerConfig) -> Result<Self> {
+    pub fn new(energy: HardEnergy, cfg: SamplerConfig) -> Result<Self> {
         if !(2..=64).contains(&cfg.num_waypoints) {
             return Err(TaskError::Config {
                 field: "num_waypoints".into(),
@@ -76,7 +76,7 @@ impl<'a> RandomFeasibleSampler<'a> {
     }
 
     /// The feasibility rule.
-    pub fn energy(&self) -> &HardEnergy<'a> {
+    pub fn energy(&self) -> &HardEnergy {
         &self.energy
     }
 

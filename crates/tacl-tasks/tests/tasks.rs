@@ -30,7 +30,12 @@ fn traj(w: &[[f32; 2]]) -> Trajectory {
 fn hard_energy_on_hand_made_cases() {
     let map = pit_map();
     let layers = TerrainLayers::compute(&map, &TraversabilityConfig::default()).unwrap();
-    let e = HardEnergy::new(&map, &layers.traversable, FeasibilityConfig::default()).unwrap();
+    let e = HardEnergy::new(
+        map.clone(),
+        layers.traversable.clone(),
+        FeasibilityConfig::default(),
+    )
+    .unwrap();
     // Feasible: two 1.5 m segments on flat ground.
     let ok = traj(&[[1.0, 1.0], [2.5, 1.0], [2.5, 2.5]]);
     assert_eq!(e.energy(&ok), 0.0);
@@ -53,7 +58,7 @@ fn hard_energy_on_hand_made_cases() {
         max_segment_m: 0.1,
         ..Default::default()
     };
-    let err = HardEnergy::new(&map, &layers.traversable, bad)
+    let err = HardEnergy::new(map.clone(), layers.traversable.clone(), bad)
         .unwrap_err()
         .to_string();
     assert!(
@@ -66,8 +71,18 @@ fn hard_energy_on_hand_made_cases() {
 fn random_trajectories_are_feasible_spread_and_reproducible() {
     let map = pit_map();
     let layers = TerrainLayers::compute(&map, &TraversabilityConfig::default()).unwrap();
-    let e = HardEnergy::new(&map, &layers.traversable, FeasibilityConfig::default()).unwrap();
-    let check = HardEnergy::new(&map, &layers.traversable, FeasibilityConfig::default()).unwrap();
+    let e = HardEnergy::new(
+        map.clone(),
+        layers.traversable.clone(),
+        FeasibilityConfig::default(),
+    )
+    .unwrap();
+    let check = HardEnergy::new(
+        map.clone(),
+        layers.traversable.clone(),
+        FeasibilityConfig::default(),
+    )
+    .unwrap();
     let mut s = RandomFeasibleSampler::new(e, SamplerConfig::default()).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(5);
     let mut sides = [0usize; 2];
@@ -82,7 +97,12 @@ fn random_trajectories_are_feasible_spread_and_reproducible() {
     // Starts on both sides of the pit, in proportion to their areas (equal).
     assert!(sides[0] > 100 && sides[1] > 100, "{sides:?}");
     // Same seed, same trajectories.
-    let e2 = HardEnergy::new(&map, &layers.traversable, FeasibilityConfig::default()).unwrap();
+    let e2 = HardEnergy::new(
+        map.clone(),
+        layers.traversable.clone(),
+        FeasibilityConfig::default(),
+    )
+    .unwrap();
     let mut s2 = RandomFeasibleSampler::new(e2, SamplerConfig::default()).unwrap();
     let mut rng2 = ChaCha8Rng::seed_from_u64(5);
     for t in &all[..20] {
@@ -99,7 +119,7 @@ fn an_impossible_request_fails_with_a_reason() {
         max_segment_m: 2.0,
         ..Default::default()
     };
-    let e = HardEnergy::new(&map, &layers.traversable, cfg).unwrap();
+    let e = HardEnergy::new(map.clone(), layers.traversable.clone(), cfg).unwrap();
     let mut s = RandomFeasibleSampler::new(
         e,
         SamplerConfig {

@@ -4,14 +4,13 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use anyhow::{Context, Result};
-use rand::SeedableRng;
 use tacl_sim::bench;
 use tacl_tasks::{FeasibilityConfig, HardEnergy, RandomFeasibleSampler, SamplerConfig};
 use tacl_terrain::{TerrainLayers, TraversabilityConfig};
 
-use crate::tasks::RandomFeasibleTasks;
 use tacl_sim::{EnvConfig, RobotSpec};
 use tacl_terrain::generate::map_a::{self, MapAConfig};
+use tacl_train::tasks::RandomFeasibleTasks;
 
 /// Arguments of `tacl bench`.
 #[derive(clap::Args, Debug)]
@@ -175,11 +174,15 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             };
             let map = Arc::new(map_a::generate(&MapAConfig::default(), 1)?.map);
             let layers = TerrainLayers::compute(&map, &TraversabilityConfig::default())?;
-            let energy = HardEnergy::new(&map, &layers.traversable, FeasibilityConfig::default())?;
-            let mut tasks = RandomFeasibleTasks {
-                sampler: RandomFeasibleSampler::new(energy, SamplerConfig::default())?,
-                rng: rand_chacha::ChaCha8Rng::seed_from_u64(a.seed),
-            };
+            let energy = HardEnergy::new(
+                map.clone(),
+                layers.traversable.clone(),
+                FeasibilityConfig::default(),
+            )?;
+            let mut tasks = RandomFeasibleTasks::new(
+                RandomFeasibleSampler::new(energy, SamplerConfig::default())?,
+                a.seed,
+            );
             eprintln!(
                 "bench sim: {} envs on {} threads, {} s of stepping ...",
                 a.envs, a.threads, a.seconds

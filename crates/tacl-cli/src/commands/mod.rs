@@ -2,4 +2,6 @@
 
 pub mod bench;
 pub mod demo;
+pub mod export;
 pub mod map;
+pub mod train;

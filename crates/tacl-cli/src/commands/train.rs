@@ -1,0 +1,65 @@
+//! `tacl train`: one training run into a run folder.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use tacl_train::{TrainConfig, TrainOptions};
+
+/// Arguments of `tacl train`.
+#[derive(clap::Args, Debug)]
+pub struct TrainArgs {
+    /// Run configuration (TOML; every field optional, see configs/). With
+    /// --resume it may be left out: the run's own config.toml is used.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Run folder: config.toml, metrics.jsonl, tb/, checkpoints/.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Continue the run in --out from its newest checkpoint.
+    #[arg(long)]
+    pub resume: bool,
+    /// Override runner.max_iterations (also on a resume).
+    #[arg(long)]
+    pub max_iterations: Option<u64>,
+    /// Override runner.max_wall_s (also on a resume).
+    #[arg(long)]
+    pub max_wall_s: Option<f64>,
+}
+
+/// Runs `tacl train`.
+pub fn run(a: &TrainArgs) -> Result<()> {
+    let mut cfg = match &a.config {
+        Some(p) => Some(TrainConfig::load(p)?),
+        None if a.resume => {
+            let saved = a.out.join("config.toml");
+            saved
+                .is_file()
+                .then(|| TrainConfig::load(&saved))
+                .transpose()?
+        }
+        None => Some(TrainConfig::default()),
+    };
+    if let Some(c) = &mut cfg {
+        if let Some(n) = a.max_iterations {
+            c.runner.max_iterations = n;
+        }
+        if let Some(s) = a.max_wall_s {
+            c.runner.max_wall_s = s;
+        }
+        c.validate()?;
+    }
+    let opts = TrainOptions {
+        resume: a.resume,
+        stop_after: 0,
+    };
+    let s = tacl_train::train(cfg.as_ref(), &a.out, &opts)?;
+    println!("iterations          {}", s.iterations);
+    println!("env steps           {}", s.env_steps);
+    println!("wall time           {:.1} s", s.wall_s);
+    println!(
+        "waypoint completion {:.1} % (last episode window)",
+        100.0 * s.waypoint_completion
+    );
+    println!("checkpoint          {}", s.checkpoint.display());
+    Ok(())
+}

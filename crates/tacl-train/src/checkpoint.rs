@@ -1,0 +1,157 @@
+//! Checkpoints: one folder per checkpoint, `checkpoints/ckpt_<iteration>/`,
+//! holding the policy weights (`policy.safetensors`), the optimiser state
+//! (`optimizer.safetensors`), the task source's state (`tasks/`) and the
+//! runner's counters (`state.json`, written last). A checkpoint is written
+//! into a `.partial-*` folder, synced, and renamed into place, so a run
+//! killed at any moment keeps every earlier checkpoint whole.
+
+use std::fs;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Result, TrainError};
+
+/// The runner's counters at a checkpoint.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct RunnerState {
+    /// Iterations done; the next one to run.
+    pub iteration: u64,
+    /// Environment steps so far (all environments).
+    pub env_steps: u64,
+    /// Training wall time so far, s.
+    pub wall_s: f64,
+    /// The episode statistics window of the logs.
+    pub episodes: Vec<crate::runner::EpisodeStat>,
+    /// Method of the run (the task source's name).
+    pub method: String,
+}
+
+/// The `checkpoints/` folder of a run.
+#[derive(Clone, Debug)]
+pub struct Checkpoints {
+    dir: PathBuf,
+}
+
+/// Name of the folder of the checkpoint after `iteration` iterations.
+pub fn folder_name(iteration: u64) -> String {
+    format!("ckpt_{iteration:08}")
+}
+
+fn sync_dir(p: &Path) {
+    // Best effort: a folder's entries are durable once the folder is synced.
+    if let Ok(f) = fs::File::open(p) {
+        let _ = f.sync_all();
+    }
+}
+
+impl Checkpoints {
+    /// The checkpoints of the run in `run_dir`.
+    pub fn new(run_dir: &Path) -> Self {
+        Self {
+            dir: run_dir.join("checkpoints"),
+        }
+    }
+
+    /// The folder itself.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// Complete checkpoints, oldest first: (iteration, folder).
+    pub fn list(&self) -> Vec<(u64, PathBuf)> {
+        let Ok(rd) = fs::read_dir(&self.dir) else {
+            return Vec::new();
+        };
+        let mut v: Vec<(u64, PathBuf)> = rd
+            .filter_map(|e| e.ok())
+            .filter_map(|e| {
+                let name = e.file_name().into_string().ok()?;
+                let it = name.strip_prefix("ckpt_")?.parse().ok()?;
+                let p = e.path();
+                p.join("state.json").is_file().then_some((it, p))
+            })
+            .collect();
+        v.sort();
+        v
+    }
+
+    /// The newest complete checkpoint.
+    pub fn latest(&self) -> Option<(u64, PathBuf)> {
+        self.list().pop()
+    }
+
+    /// The checkpoint after exactly `iteration` iterations.
+    pub fn at(&self, iteration: u64) -> Result<PathBuf> {
+        self.list()
+            .into_iter()
+            .find(|(i, _)| *i == iteration)
+            .map(|(_, p)| p)
+            .ok_or_else(|| TrainError::Checkpoint {
+                path: self.dir.join(folder_name(iteration)),
+                reason: format!(
+                    "no complete checkpoint after {iteration} iterations (have: {:?})",
+                    self.list().iter().map(|c| c.0).collect::<Vec<_>>()
+                ),
+            })
+    }
+
+    /// Writes a checkpoint: `fill` writes the files into the staging folder
+    /// it is given; then `state.json`, a sync and the rename. Old checkpoints
+    /// beyond `keep` (0: keep all) are removed afterwards.
+    pub fn write(
+        &self,
+        state: &RunnerState,
+        keep: usize,
+        fill: impl FnOnce(&Path) -> Result<()>,
+    ) -> Result<PathBuf> {
+        fs::create_dir_all(&self.dir).map_err(|e| TrainError::io(&self.dir, e))?;
+        let name = folder_name(state.iteration);
+        let staging = self.dir.join(format!(".partial-{name}"));
+        if staging.exists() {
+            fs::remove_dir_all(&staging).map_err(|e| TrainError::io(&staging, e))?;
+        }
+        fs::create_dir_all(&staging).map_err(|e| TrainError::io(&staging, e))?;
+        fill(&staging)?;
+        let state_path = staging.join("state.json");
+        let json = serde_json::to_vec_pretty(state).map_err(|e| TrainError::io(&state_path, e))?;
+        fs::write(&state_path, json).map_err(|e| TrainError::io(&state_path, e))?;
+        for e in fs::read_dir(&staging).map_err(|e| TrainError::io(&staging, e))? {
+            let p = e.map_err(|e| TrainError::io(&staging, e))?.path();
+            if p.is_file()
+                && let Ok(f) = fs::File::open(&p)
+            {
+                let _ = f.sync_all();
+            }
+        }
+        sync_dir(&staging);
+        let final_path = self.dir.join(&name);
+        if final_path.exists() {
+            // Only after a resume that re-ran past an older checkpoint; the
+            // rename below needs the name free.
+            fs::remove_dir_all(&final_path).map_err(|e| TrainError::io(&final_path, e))?;
+        }
+        fs::rename(&staging, &final_path).map_err(|e| TrainError::io(&final_path, e))?;
+        sync_dir(&self.dir);
+        if keep > 0 {
+            let all = self.list();
+            for (_, p) in all.iter().take(all.len().saturating_sub(keep)) {
+                let _ = fs::remove_dir_all(p);
+            }
+        }
+        Ok(final_path)
+    }
+
+    /// Reads the counters of the checkpoint in `dir`.
+    pub fn read_state(dir: &Path) -> Result<RunnerState> {
+        let p = dir.join("state.json");
+        let text = fs::read_to_string(&p).map_err(|e| TrainError::Checkpoint {
+            path: p.clone(),
+            reason: e.to_string(),
+        })?;
+        serde_json::from_str(&text).map_err(|e| TrainError::Checkpoint {
+            path: p,
+            reason: format!("corrupt: {e}"),
+        })
+    }
+}

@@ -1,0 +1,317 @@
+//! The training configuration: one TOML file with a table per part. Every
+//! field has a default (the references' values, or the CPU profile where the
+//! reference's scale cannot run here, as noted) and a documented range;
+//! unknown fields are refused.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use tacl_learn::{PolicyConfig, PpoConfig};
+use tacl_sim::EnvConfig;
+use tacl_tasks::{FeasibilityConfig, SamplerConfig};
+use tacl_terrain::TraversabilityConfig;
+
+use crate::error::{Result, TrainError};
+
+/// Everything `tacl train` reads.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrainConfig {
+    /// Seed of every random draw of the run (environments, tasks, minibatch
+    /// permutations, action noise). Reference: 1.
+    pub seed: u64,
+    /// The terrain.
+    pub map: MapConfig,
+    /// Loop sizes and bookkeeping.
+    pub runner: RunnerConfig,
+    /// Where the training trajectories come from.
+    pub tasks: TasksConfig,
+    /// The environment (reference defaults; see tacl-sim).
+    pub env: EnvConfig,
+    /// Network sizes (reference defaults).
+    pub policy: PolicyConfig,
+    /// PPO, estimator and DAgger hyper-parameters (reference defaults).
+    pub ppo: PpoConfig,
+}
+
+/// Which height map to train on.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MapConfig {
+    /// A built-in map: `flat`, `map-a` or `map-hcl` (ignored when `dir` is set).
+    pub preset: String,
+    /// Generator seed of the preset (test maps: another seed).
+    pub seed: u64,
+    /// A folder written by `tacl map` (heightmap.png + sidecar, or heightmap.npy),
+    /// or a height-map file itself; relative to the configuration file.
+    pub dir: Option<PathBuf>,
+    /// Side lengths of the `flat` preset, m. Range [4, 1000] each.
+    pub flat_size_m: [f32; 2],
+    /// Waypoint traversability rule (cliff edges, pits, border).
+    pub traversability: TraversabilityConfig,
+}
+
+impl Default for MapConfig {
+    fn default() -> Self {
+        Self {
+            preset: "flat".into(),
+            seed: 1,
+            dir: None,
+            flat_size_m: [24.0, 24.0],
+            traversability: TraversabilityConfig::default(),
+        }
+    }
+}
+
+/// Loop sizes and bookkeeping.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RunnerConfig {
+    /// Parallel environments. Reference 6144 on a GPU; CPU profile 256.
+    /// Range [1, 65536].
+    pub num_envs: usize,
+    /// Simulation threads (and libtorch threads). Range [1, 1024].
+    pub num_threads: usize,
+    /// Steps per environment per iteration (reference 24). Range [1, 10000].
+    pub steps_per_env: usize,
+    /// Iterations to run (reference 50 000; the CPU profile runs what fits).
+    /// Range [1, 10^9].
+    pub max_iterations: u64,
+    /// Stop after this many seconds of wall time, whatever the iteration
+    /// (0: no limit). The stop writes a checkpoint. Range [0, 10^9].
+    pub max_wall_s: f64,
+    /// Environment steps to run at most (0: no limit): the equal budget of a
+    /// comparison. Range [0, 10^15].
+    pub max_env_steps: u64,
+    /// A checkpoint every this many iterations (reference: 100 early on).
+    /// Every checkpoint is also an episode boundary: all environments restart
+    /// from a seed derived from (seed, iteration), so that a resumed run
+    /// continues exactly as the uninterrupted one. Range [1, 10^6].
+    pub save_interval: u64,
+    /// Checkpoints kept on disk (older ones are deleted; 0 keeps all).
+    pub keep_checkpoints: usize,
+    /// Start episodes at a random step on every restart (reference train.py
+    /// passes `init_at_random_ep_len=True`); overrides
+    /// `env.episode.init_at_random_episode_length`.
+    pub init_at_random_episode_length: bool,
+    /// The action delay of one policy step starts at this iteration (reference:
+    /// delay 0 for the first 8000 iterations, then 1). 0 disables the delay.
+    pub action_delay_from_iteration: u64,
+    /// Episodes averaged in the logged episode statistics (rsl_rl keeps 100).
+    /// Range [1, 100000].
+    pub episode_window: usize,
+    /// Compute device: `auto` (CUDA when present), `cpu` or `cuda`.
+    pub device: String,
+    /// Show the progress bar (also off when stderr is not a terminal).
+    pub progress: bool,
+}
+
+impl Default for RunnerConfig {
+    fn default() -> Self {
+        Self {
+            num_envs: 256,
+            num_threads: 2,
+            steps_per_env: 24,
+            max_iterations: 1500,
+            max_wall_s: 0.0,
+            max_env_steps: 0,
+            save_interval: 50,
+            keep_checkpoints: 5,
+            init_at_random_episode_length: true,
+            action_delay_from_iteration: 8000,
+            episode_window: 100,
+            device: "auto".into(),
+            progress: true,
+        }
+    }
+}
+
+/// Where training trajectories come from.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TasksConfig {
+    /// `randst` (uniformly random feasible trajectories) or `file` (the
+    /// trajectories of `file`, round robin).
+    pub source: String,
+    /// Trajectory file for `source = "file"` (relative to the configuration
+    /// file); for a `tacl map` folder, its trajectories.json is the default.
+    pub file: Option<PathBuf>,
+    /// Random trajectories: waypoints per trajectory and retries.
+    pub sampler: SamplerConfig,
+    /// Segment limits and penalties of E_hard.
+    pub feasibility: FeasibilityConfig,
+}
+
+impl Default for TasksConfig {
+    fn default() -> Self {
+        Self {
+            source: "randst".into(),
+            file: None,
+            sampler: SamplerConfig::default(),
+            feasibility: FeasibilityConfig::default(),
+        }
+    }
+}
+
+fn check(field: &str, ok: bool, range: &str, v: impl std::fmt::Display) -> Result<()> {
+    if ok {
+        Ok(())
+    } else {
+        Err(TrainError::Config {
+            file: None,
+            field: field.into(),
+            reason: format!("{v} is outside the range {range}"),
+        })
+    }
+}
+
+impl TrainConfig {
+    /// Reads `path` (TOML), resolves its relative paths against the file's
+    /// folder and validates every field; errors name the file and the field.
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|e| TrainError::Io {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        })?;
+        let mut cfg: Self = toml::from_str(&text).map_err(|e| TrainError::Config {
+            file: Some(path.to_path_buf()),
+            field: e
+                .span()
+                .map(|s| format!("at byte {}", s.start))
+                .unwrap_or_default(),
+            reason: e.message().to_string(),
+        })?;
+        let base = path.parent().unwrap_or(Path::new("."));
+        let resolve = |p: &mut Option<PathBuf>| {
+            if let Some(q) = p
+                && q.is_relative()
+            {
+                *q = base.join(&*q);
+            }
+        };
+        resolve(&mut cfg.map.dir);
+        resolve(&mut cfg.tasks.file);
+        cfg.validate().map_err(|e| e.in_file(path))?;
+        Ok(cfg)
+    }
+
+    /// Checks every field against its documented range.
+    pub fn validate(&self) -> Result<()> {
+        let r = &self.runner;
+        check(
+            "runner.num_envs",
+            (1..=65536).contains(&r.num_envs),
+            "[1, 65536]",
+            r.num_envs,
+        )?;
+        check(
+            "runner.num_threads",
+            (1..=1024).contains(&r.num_threads),
+            "[1, 1024]",
+            r.num_threads,
+        )?;
+        check(
+            "runner.steps_per_env",
+            (1..=10000).contains(&r.steps_per_env),
+            "[1, 10000]",
+            r.steps_per_env,
+        )?;
+        check(
+            "runner.max_iterations",
+            (1..=1_000_000_000).contains(&r.max_iterations),
+            "[1, 10^9]",
+            r.max_iterations,
+        )?;
+        check(
+            "runner.max_wall_s",
+            r.max_wall_s.is_finite() && (0.0..=1e9).contains(&r.max_wall_s),
+            "[0, 10^9]",
+            r.max_wall_s,
+        )?;
+        check(
+            "runner.max_env_steps",
+            r.max_env_steps <= 1_000_000_000_000_000,
+            "[0, 10^15]",
+            r.max_env_steps,
+        )?;
+        check(
+            "runner.save_interval",
+            (1..=1_000_000).contains(&r.save_interval),
+            "[1, 10^6]",
+            r.save_interval,
+        )?;
+        check(
+            "runner.episode_window",
+            (1..=100_000).contains(&r.episode_window),
+            "[1, 100000]",
+            r.episode_window,
+        )?;
+        check(
+            "runner.device",
+            ["auto", "cpu", "cuda"].contains(&r.device.as_str()),
+            "{auto, cpu, cuda}",
+            &r.device,
+        )?;
+        let batch = r.num_envs * r.steps_per_env;
+        if batch < self.ppo.mini_batches {
+            return Err(TrainError::Config {
+                file: None,
+                field: "ppo.mini_batches".into(),
+                reason: format!(
+                    "{} minibatches from a batch of {batch} (num_envs x steps_per_env) transitions; \
+                     the range is [1, {batch}]",
+                    self.ppo.mini_batches
+                ),
+            });
+        }
+        check(
+            "map.preset",
+            self.map.dir.is_some()
+                || ["flat", "map-a", "map-hcl"].contains(&self.map.preset.as_str()),
+            "{flat, map-a, map-hcl}",
+            &self.map.preset,
+        )?;
+        let [fx, fy] = self.map.flat_size_m;
+        check(
+            "map.flat_size_m",
+            (4.0..=1000.0).contains(&fx) && (4.0..=1000.0).contains(&fy),
+            "[4, 1000] m each",
+            format!("[{fx}, {fy}]"),
+        )?;
+        check(
+            "tasks.source",
+            ["randst", "file"].contains(&self.tasks.source.as_str()),
+            "{randst, file}",
+            &self.tasks.source,
+        )?;
+        if self.tasks.source == "file" && self.tasks.file.is_none() && self.map.dir.is_none() {
+            return Err(TrainError::Config {
+                file: None,
+                field: "tasks.file".into(),
+                reason: "`source = \"file\"` needs a trajectory file (or a map folder with trajectories.json)".into(),
+            });
+        }
+        self.map
+            .traversability
+            .validate()
+            .map_err(|e| TrainError::config("map.traversability", e))?;
+        self.tasks
+            .feasibility
+            .validate()
+            .map_err(|e| TrainError::config("tasks.feasibility", e))?;
+        self.env
+            .validate()
+            .map_err(|e| TrainError::config("env", e))?;
+        self.ppo
+            .validate()
+            .map_err(|e| TrainError::config("ppo", e))?;
+        Ok(())
+    }
+
+    /// The environment configuration the runner actually uses.
+    pub fn effective_env(&self) -> EnvConfig {
+        let mut env = self.env.clone();
+        env.episode.init_at_random_episode_length = self.runner.init_at_random_episode_length;
+        env
+    }
+}

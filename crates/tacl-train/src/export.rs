@@ -1,0 +1,97 @@
+//! Loading a run's learner from a checkpoint, and exporting its actor.
+
+use std::path::{Path, PathBuf};
+
+use tacl_learn::tch::Device;
+use tacl_learn::{ObsLayout, Ppo};
+use tacl_sim::robot::NUM_JOINTS;
+
+use crate::checkpoint::Checkpoints;
+use crate::config::TrainConfig;
+use crate::error::{Result, TrainError};
+
+/// A run's configuration and the learner of one of its checkpoints.
+pub struct LoadedRun {
+    /// The run's configuration.
+    pub config: TrainConfig,
+    /// The learner with the checkpoint's weights.
+    pub ppo: Ppo,
+    /// Iterations done at the checkpoint.
+    pub iteration: u64,
+    /// The checkpoint folder.
+    pub checkpoint: PathBuf,
+}
+
+/// Loads the checkpoint after `iteration` iterations of the run in `run_dir`
+/// (the newest when `None`) on the CPU.
+pub fn load_run(run_dir: &Path, iteration: Option<u64>) -> Result<LoadedRun> {
+    let cfg_path = run_dir.join("config.toml");
+    if !cfg_path.is_file() {
+        return Err(TrainError::Checkpoint {
+            path: run_dir.to_path_buf(),
+            reason: "not a run folder (config.toml is missing)".into(),
+        });
+    }
+    let config = TrainConfig::load(&cfg_path)?;
+    let ckpts = Checkpoints::new(run_dir);
+    let checkpoint = match iteration {
+        Some(i) => ckpts.at(i)?,
+        None => {
+            ckpts
+                .latest()
+                .ok_or_else(|| TrainError::Checkpoint {
+                    path: ckpts.dir().to_path_buf(),
+                    reason: "the run has no complete checkpoint yet".into(),
+                })?
+                .1
+        }
+    };
+    let state = Checkpoints::read_state(&checkpoint)?;
+    let mut ppo = Ppo::new(
+        ObsLayout::TEACHER,
+        NUM_JOINTS,
+        &config.policy,
+        config.ppo.clone(),
+        Device::Cpu,
+    )?;
+    ppo.load_weights(&checkpoint.join("policy.safetensors"))?;
+    Ok(LoadedRun {
+        config,
+        ppo,
+        iteration: state.iteration,
+        checkpoint,
+    })
+}
+
+/// Writes the actor of a run's checkpoint to `out` as ONNX (temporary file,
+/// then rename).
+pub fn export_onnx(run_dir: &Path, iteration: Option<u64>, out: &Path) -> Result<LoadedRun> {
+    let run = load_run(run_dir, iteration)?;
+    let c = &run.config;
+    let meta = vec![
+        ("tacl.run".to_string(), run_dir.display().to_string()),
+        ("tacl.iteration".to_string(), run.iteration.to_string()),
+        (
+            "tacl.action_scale".to_string(),
+            c.env.control.action_scale.to_string(),
+        ),
+        (
+            "tacl.default_joint_rad".to_string(),
+            format!("{:?}", c.env.control.default_joint_rad),
+        ),
+        ("tacl.policy_dt_s".to_string(), c.env.policy_dt_s().to_string()),
+        (
+            "tacl.joint_order".to_string(),
+            "FR_hip FR_thigh FR_calf FL_hip FL_thigh FL_calf RR_hip RR_thigh RR_calf RL_hip RL_thigh RL_calf"
+                .to_string(),
+        ),
+    ];
+    let bytes = tacl_learn::export::actor_onnx(&run.ppo, &meta)?;
+    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| TrainError::io(dir, e))?;
+    }
+    let tmp = out.with_extension("onnx.tmp");
+    std::fs::write(&tmp, bytes).map_err(|e| TrainError::io(&tmp, e))?;
+    std::fs::rename(&tmp, out).map_err(|e| TrainError::io(out, e))?;
+    Ok(run)
+}

@@ -1,0 +1,104 @@
+//! Run logs: `metrics.jsonl` (one JSON object per iteration) and TensorBoard
+//! event files under `tb/`, with the same scalars.
+
+use std::fs;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use tensorboard_rs::summary_writer::SummaryWriter;
+
+use crate::error::{Result, TrainError};
+
+/// Writes both logs.
+pub struct Logger {
+    jsonl: fs::File,
+    jsonl_path: PathBuf,
+    tb: SummaryWriter,
+}
+
+impl Logger {
+    /// Opens the logs of `run_dir`. On a resume from `iteration`, lines of
+    /// `metrics.jsonl` past it (written after the checkpoint, before the kill)
+    /// are dropped first, so the file reads as one uninterrupted run.
+    pub fn open(run_dir: &Path, resume_from: Option<u64>) -> Result<Self> {
+        let jsonl_path = run_dir.join("metrics.jsonl");
+        if let Some(it) = resume_from
+            && jsonl_path.exists()
+        {
+            let text =
+                fs::read_to_string(&jsonl_path).map_err(|e| TrainError::io(&jsonl_path, e))?;
+            let kept: Vec<&str> = text
+                .lines()
+                .filter(|l| {
+                    serde_json::from_str::<serde_json::Value>(l)
+                        .ok()
+                        .and_then(|v| v.get("iteration")?.as_u64())
+                        .is_some_and(|i| i <= it)
+                })
+                .collect();
+            let tmp = run_dir.join(".metrics.jsonl.tmp");
+            let mut body = kept.join("\n");
+            if !body.is_empty() {
+                body.push('\n');
+            }
+            fs::write(&tmp, body).map_err(|e| TrainError::io(&tmp, e))?;
+            fs::rename(&tmp, &jsonl_path).map_err(|e| TrainError::io(&jsonl_path, e))?;
+        }
+        let jsonl = fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(&jsonl_path)
+            .map_err(|e| TrainError::io(&jsonl_path, e))?;
+        let tb = SummaryWriter::new(run_dir.join("tb"));
+        Ok(Self {
+            jsonl,
+            jsonl_path,
+            tb,
+        })
+    }
+
+    /// Logs one iteration: `record` must be a JSON object; its numeric
+    /// fields (nested objects flattened with `/`) also go to TensorBoard at
+    /// step `iteration`.
+    pub fn log(&mut self, iteration: u64, record: &serde_json::Value) -> Result<()> {
+        let line =
+            serde_json::to_string(record).map_err(|e| TrainError::io(&self.jsonl_path, e))?;
+        writeln!(self.jsonl, "{line}").map_err(|e| TrainError::io(&self.jsonl_path, e))?;
+        let mut scalars = Vec::new();
+        flatten("", record, &mut scalars);
+        for (k, v) in scalars {
+            if k != "iteration" {
+                self.tb.add_scalar(&k, v as f32, iteration as usize);
+            }
+        }
+        Ok(())
+    }
+
+    /// Flushes both logs.
+    pub fn flush(&mut self) {
+        let _ = self.jsonl.flush();
+        self.tb.flush();
+    }
+}
+
+fn flatten(prefix: &str, v: &serde_json::Value, out: &mut Vec<(String, f64)>) {
+    match v {
+        serde_json::Value::Object(m) => {
+            for (k, x) in m {
+                let key = if prefix.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{prefix}/{k}")
+                };
+                flatten(&key, x, out);
+            }
+        }
+        serde_json::Value::Number(n) => {
+            if let Some(f) = n.as_f64() {
+                out.push((prefix.to_string(), f));
+            }
+        }
+        serde_json::Value::Bool(b) => out.push((prefix.to_string(), f64::from(u8::from(*b)))),
+        _ => {}
+    }
+}

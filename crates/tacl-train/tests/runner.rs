@@ -1,0 +1,178 @@
+//! The runner: a resumed run reproduces the uninterrupted one; logs and
+//! checkpoints are written; bad configurations are named.
+
+use std::path::Path;
+
+use tacl_train::{TrainConfig, TrainOptions, train};
+
+/// A run small enough for a test: 8 environments on one thread, small
+/// networks, a flat 8 m map, three-waypoint trajectories.
+pub fn tiny_config() -> TrainConfig {
+    let text = r#"
+        seed = 7
+        [map]
+        preset = "flat"
+        flat_size_m = [8.0, 8.0]
+        [runner]
+        num_envs = 8
+        num_threads = 1
+        steps_per_env = 8
+        max_iterations = 4
+        save_interval = 2
+        progress = false
+        [tasks.sampler]
+        num_waypoints = 3
+        [policy]
+        actor_hidden = [32, 32]
+        critic_hidden = [32, 32]
+        scan_encoder = [16, 8]
+        priv_encoder = [16, 8]
+        estimator_hidden = [16]
+        [ppo]
+        mini_batches = 2
+        learning_epochs = 2
+        dagger_update_freq = 3
+    "#;
+    toml::from_str(text).unwrap()
+}
+
+/// libtorch's generator is global to the process: runs in one test binary
+/// take turns.
+static TORCH: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn metrics(dir: &Path) -> Vec<serde_json::Value> {
+    std::fs::read_to_string(dir.join("metrics.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
+}
+
+/// The fields of a metrics record that must match between runs (not the
+/// timings).
+fn comparable(v: &serde_json::Value) -> serde_json::Value {
+    let mut v = v.clone();
+    let o = v.as_object_mut().unwrap();
+    o.remove("wall_s");
+    o.remove("perf");
+    v
+}
+
+#[test]
+fn a_resumed_run_reproduces_the_uninterrupted_run() {
+    let _turn = TORCH.lock().unwrap_or_else(|e| e.into_inner());
+    tacl_learn::tch::set_num_threads(1);
+    let cfg = tiny_config();
+    let root = tempfile::tempdir().unwrap();
+    let (a, b) = (root.path().join("a"), root.path().join("b"));
+    let full = train(Some(&cfg), &a, &TrainOptions::default()).unwrap();
+    assert_eq!(full.iterations, 4);
+    assert_eq!(full.env_steps, 4 * 8 * 8);
+
+    // Stop after 2 iterations (the checkpoint at 2), then resume.
+    let opts = TrainOptions {
+        resume: false,
+        stop_after: 2,
+    };
+    let half = train(Some(&cfg), &b, &opts).unwrap();
+    assert_eq!(half.iterations, 2);
+    let resumed = train(
+        None,
+        &b,
+        &TrainOptions {
+            resume: true,
+            stop_after: 0,
+        },
+    )
+    .unwrap();
+    assert_eq!(resumed.iterations, 4);
+
+    let (ma, mb) = (metrics(&a), metrics(&b));
+    assert_eq!(ma.len(), 4);
+    assert_eq!(mb.len(), 4, "the resumed run's log reads as one run");
+    for (x, y) in ma.iter().zip(&mb) {
+        assert_eq!(comparable(x), comparable(y));
+    }
+    // The same weights at the end.
+    let wa = std::fs::read(a.join("checkpoints/ckpt_00000004/policy.safetensors")).unwrap();
+    let wb = std::fs::read(b.join("checkpoints/ckpt_00000004/policy.safetensors")).unwrap();
+    assert!(wa == wb, "final weights differ");
+
+    // A different seed gives a different run (the comparison can fail).
+    let mut other = cfg.clone();
+    other.seed = 8;
+    let c = root.path().join("c");
+    train(Some(&other), &c, &TrainOptions::default()).unwrap();
+    assert_ne!(comparable(&metrics(&c)[3]), comparable(&ma[3]));
+
+    // Logs: every iteration has the losses, the learning rate and every
+    // reward term's name; the TensorBoard file holds TFRecord frames.
+    let last = &ma[3];
+    for k in ["loss", "policy", "perf", "train", "episode", "reward"] {
+        assert!(last.get(k).is_some(), "metrics lack `{k}`: {last}");
+    }
+    assert!(last["policy"]["learning_rate"].as_f64().unwrap() > 0.0);
+    let tb: Vec<_> = std::fs::read_dir(a.join("tb")).unwrap().collect();
+    assert_eq!(tb.len(), 1);
+    let bytes = std::fs::read(tb[0].as_ref().unwrap().path()).unwrap();
+    let mut at = 0;
+    let mut records = 0;
+    while at + 12 <= bytes.len() {
+        let len = u64::from_le_bytes(bytes[at..at + 8].try_into().unwrap()) as usize;
+        at += 12 + len + 4;
+        records += 1;
+    }
+    assert_eq!(at, bytes.len(), "TFRecord framing");
+    assert!(records > 4 * 15, "{records} records");
+    let text = String::from_utf8_lossy(&bytes);
+    for tag in [
+        "policy/learning_rate",
+        "loss/value",
+        "perf/steps_per_s",
+        "reward/tracking_goal_vel",
+    ] {
+        assert!(text.contains(tag), "no `{tag}` in the event file");
+    }
+    // The effective configuration is saved and reads back the same.
+    let saved = TrainConfig::load(&a.join("config.toml")).unwrap();
+    assert_eq!(saved, cfg);
+}
+
+#[test]
+fn a_new_run_refuses_a_folder_that_holds_one_and_bad_fields_are_named() {
+    let _turn = TORCH.lock().unwrap_or_else(|e| e.into_inner());
+    let cfg = tiny_config();
+    let root = tempfile::tempdir().unwrap();
+    let a = root.path().join("a");
+    let mut one = cfg.clone();
+    one.runner.max_iterations = 1;
+    train(Some(&one), &a, &TrainOptions::default()).unwrap();
+    let e = train(Some(&one), &a, &TrainOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("already holds a run"), "{e}");
+
+    let write = |name: &str, text: &str| {
+        let p = root.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    };
+    let p = write("unknown.toml", "[runner]\nnum_envz = 3\n");
+    let e = TrainConfig::load(&p).unwrap_err().to_string();
+    assert!(e.contains("unknown.toml") && e.contains("num_envz"), "{e}");
+    let p = write("range.toml", "[runner]\nnum_envs = 0\n");
+    let e = TrainConfig::load(&p).unwrap_err().to_string();
+    assert!(
+        e.contains("runner.num_envs") && e.contains("[1, 65536]"),
+        "{e}"
+    );
+    let p = write("ppo.toml", "[ppo]\ngamma = 2.0\n");
+    let e = TrainConfig::load(&p).unwrap_err().to_string();
+    assert!(e.contains("gamma") && e.contains("(0, 1]"), "{e}");
+    let p = write("env.toml", "[env.control]\nkp = 9000.0\n");
+    let e = TrainConfig::load(&p).unwrap_err().to_string();
+    assert!(e.contains("kp") && e.contains("(0, 500]"), "{e}");
+    let p = write("method.toml", "[tasks]\nsource = \"magic\"\n");
+    let e = TrainConfig::load(&p).unwrap_err().to_string();
+    assert!(e.contains("tasks.source") && e.contains("randst"), "{e}");
+}
