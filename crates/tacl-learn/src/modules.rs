@@ -61,6 +61,12 @@ pub struct PolicyConfig {
     pub init_noise_std: f64,
     /// Estimator hidden sizes (proprio -> privileged explicit state).
     pub estimator_hidden: Vec<i64>,
+    /// Factor on the initial weights and bias of the actor's output layer.
+    /// The reference keeps PyTorch's default initialisation (1.0), whose
+    /// untrained action means reach |7| on the teacher observation, beyond the
+    /// 4.8 action clip, so the untrained Go2 falls within seconds; 0.01
+    /// starts from the default pose plus exploration noise. Range (0, 1].
+    pub actor_output_gain: f64,
 }
 
 impl Default for PolicyConfig {
@@ -72,6 +78,7 @@ impl Default for PolicyConfig {
             priv_encoder: vec![64, 20],
             init_noise_std: 1.0,
             estimator_hidden: vec![128, 64],
+            actor_output_gain: 1.0,
         }
     }
 }

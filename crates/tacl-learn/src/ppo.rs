@@ -345,6 +345,20 @@ impl Ppo {
         }
         let vs = nn::VarStore::new(device);
         let ac = ActorCritic::new(&vs.root(), layout, num_actions, policy);
+        if !(policy.actor_output_gain > 0.0 && policy.actor_output_gain <= 1.0) {
+            return Err(LearnError::Config {
+                field: "policy.actor_output_gain".into(),
+                reason: format!("{} is outside the range (0, 1]", policy.actor_output_gain),
+            });
+        }
+        if policy.actor_output_gain != 1.0 {
+            let last = format!("actor.backbone.{}.", policy.actor_hidden.len());
+            tch::no_grad(|| {
+                for (_, mut t) in params_under(&vs, &[&last]) {
+                    let _ = t.g_mul_scalar_(policy.actor_output_gain);
+                }
+            });
+        }
         let estimator = cfg
             .estimator
             .then(|| Estimator::new(&vs.root(), layout, &policy.estimator_hidden));
