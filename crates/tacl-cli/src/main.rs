@@ -23,6 +23,8 @@ enum Command {
     Demo(commands::demo::DemoArgs),
     /// Train a policy: `tacl train --config run.toml --out runs/name`.
     Train(commands::train::TrainArgs),
+    /// Learning curves of a run (PNG) from its metrics.jsonl.
+    Plot(commands::plot::PlotArgs),
     /// Export a run's actor as ONNX.
     Export(commands::export::ExportArgs),
     /// Benchmarks that print their figures (speed of the simulator, ...).
@@ -36,6 +38,7 @@ fn main() -> std::process::ExitCode {
         Command::Demo(a) => commands::demo::run(a),
         Command::Train(a) => commands::train::run(a),
         Command::Export(a) => commands::export::run(a),
+        Command::Plot(a) => commands::plot::run(a),
         Command::Bench(a) => commands::bench::run(a),
     };
     match result {

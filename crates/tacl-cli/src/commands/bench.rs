@@ -27,6 +27,102 @@ enum BenchKind {
     /// One PPO update (5 epochs x 4 minibatches) at the reference network
     /// sizes, against the same update in PyTorch from Python (bench/ppo_torch.py).
     Ppo(PpoArgs),
+    /// The curriculum against a known answer: a synthetic capability model
+    /// (not a policy) with known failure probabilities replaces the robot, on
+    /// map-a (seed 1).
+    Curriculum(CurriculumArgs),
+}
+
+#[derive(clap::Args, Debug)]
+struct CurriculumArgs {
+    /// Write the figures here as JSON.
+    #[arg(long)]
+    json: Option<PathBuf>,
+    /// Write one PNG per method and capability here: the sampled
+    /// trajectories over map-a, coloured by predicted difficulty.
+    #[arg(long)]
+    figures: Option<PathBuf>,
+    /// Threads (rayon and libtorch).
+    #[arg(long, default_value_t = 2)]
+    threads: usize,
+    /// Seed.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+}
+
+fn run_curriculum(a: &CurriculumArgs) -> Result<()> {
+    use tacl_curriculum::bench::{self as cb, BenchConfig};
+    anyhow::ensure!(a.threads > 0, "--threads must be positive");
+    tacl_learn::tch::set_num_threads(a.threads as i32);
+    tacl_learn::tch::manual_seed(a.seed as i64);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(a.threads)
+        .build()?;
+    let map = Arc::new(map_a::generate(&MapAConfig::default(), 1)?.map);
+    let layers = TerrainLayers::compute(&map, &TraversabilityConfig::default())?;
+    let energy = HardEnergy::new(
+        map.clone(),
+        layers.traversable.clone(),
+        FeasibilityConfig::default(),
+    )?;
+    let cfg = BenchConfig {
+        seed: a.seed,
+        ..Default::default()
+    };
+    eprintln!(
+        "bench curriculum: known-answer capability model on map-a, {} threads ...",
+        a.threads
+    );
+    let (r, samples) = pool.install(|| cb::run(&energy, &cfg))?;
+    println!(
+        "evaluator accuracy          {:.4} (Bayes {:.4}, no-CVAE {:.4}; {} held-out segments)",
+        r.evaluator_accuracy, r.bayes_accuracy, r.evaluator_accuracy_nocvae, r.test_segments
+    );
+    println!("calibration error           {:.4}", r.calibration_error);
+    for (t, p, k) in &r.calibration_bins {
+        println!("  target {t:.3}: true failure rate {p:.3} ({k} segments)");
+    }
+    println!(
+        "crossed height by capability {:?} m for {:?} m (random segments {:.3} m)",
+        r.mean_crossed_height_by_capability, r.capabilities_m, r.random_crossed_height_m
+    );
+    println!("descriptors/s               {:.0}", r.descriptors_per_s);
+    println!(
+        "sampler segment evals/s     {:.0}",
+        r.sampler_segment_evals_per_s
+    );
+    println!(
+        "update                      {:.2} s (refit {:.2} s, sampler {:.2} s), acceptance {:.3}",
+        r.update_seconds, r.fit_seconds, r.sampler_seconds, r.acceptance
+    );
+    if let Some(dir) = &a.figures {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("{}: cannot create", dir.display()))?;
+        for s in &samples {
+            let mut ov = tacl_terrain::preview::Overlay::default();
+            for (t, d) in s.sampled.trajectories.iter().zip(&s.sampled.difficulties) {
+                for i in 0..t.num_segments() {
+                    let c = colorous::TURBO.eval_continuous(d[i].clamp(0.0, 1.0) as f64);
+                    ov.paths.push((
+                        vec![t.waypoints_m[i], t.waypoints_m[i + 1]],
+                        [c.r, c.g, c.b],
+                    ));
+                }
+            }
+            let img = tacl_terrain::preview::render(&map, &ov, 1600);
+            let path = dir.join(format!(
+                "sampled-{}-capability-{:.2}.png",
+                s.method, s.capability_m
+            ));
+            tacl_terrain::preview::save_rgb_png(&img, &path)?;
+            println!("figure                      {}", path.display());
+        }
+    }
+    if let Some(p) = &a.json {
+        std::fs::write(p, serde_json::to_string_pretty(&r)?)
+            .with_context(|| format!("{}: cannot write", p.display()))?;
+    }
+    Ok(())
 }
 
 #[derive(clap::Args, Debug)]
@@ -158,6 +254,7 @@ struct SimArgs {
 pub fn run(args: &BenchArgs) -> Result<()> {
     match &args.what {
         BenchKind::Ppo(a) => run_ppo(a),
+        BenchKind::Curriculum(a) => run_curriculum(a),
         BenchKind::Sim(a) => {
             anyhow::ensure!(
                 a.seconds > 0.0 && a.seconds <= 3600.0,

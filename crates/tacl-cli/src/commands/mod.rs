@@ -4,4 +4,5 @@ pub mod bench;
 pub mod demo;
 pub mod export;
 pub mod map;
+pub mod plot;
 pub mod train;

@@ -1,0 +1,111 @@
+//! `tacl plot`: learning curves of a run from its metrics.jsonl, as PNG.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use tacl_plot::{LineChart, Series, line_chart};
+
+/// Arguments of `tacl plot`.
+#[derive(clap::Args, Debug)]
+pub struct PlotArgs {
+    /// Run folder (reads metrics.jsonl).
+    #[arg(long)]
+    pub run: PathBuf,
+    /// Output folder (default: the run folder).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+fn get(v: &serde_json::Value, path: &str) -> Option<f64> {
+    path.split('/').try_fold(v, |v, k| v.get(k))?.as_f64()
+}
+
+/// Runs `tacl plot`.
+pub fn run(a: &PlotArgs) -> Result<()> {
+    let path = a.run.join("metrics.jsonl");
+    let text = std::fs::read_to_string(&path)
+        .with_context(|| format!("{}: cannot read", path.display()))?;
+    let recs: Vec<serde_json::Value> = text
+        .lines()
+        .enumerate()
+        .map(|(i, l)| {
+            serde_json::from_str(l)
+                .with_context(|| format!("{}: line {}: not JSON", path.display(), i + 1))
+        })
+        .collect::<Result<_>>()?;
+    anyhow::ensure!(
+        !recs.is_empty(),
+        "{}: no iterations logged yet",
+        path.display()
+    );
+    let out = a.out.clone().unwrap_or_else(|| a.run.clone());
+    std::fs::create_dir_all(&out)?;
+    let series = |x: &str, y: &str, label: &str, scale: f64| Series {
+        label: label.into(),
+        points: recs
+            .iter()
+            .filter_map(|r| {
+                Some((
+                    get(r, x)? / if x == "wall_s" { 60.0 } else { 1e6 },
+                    get(r, y)? * scale,
+                ))
+            })
+            .collect(),
+    };
+    let mut written = Vec::new();
+    for (x, x_label, file) in [
+        (
+            "wall_s",
+            "training wall time (min)",
+            "learning-curve-wall.png",
+        ),
+        (
+            "env_steps",
+            "environment steps (millions)",
+            "learning-curve-steps.png",
+        ),
+    ] {
+        let chart = LineChart {
+            title: format!(
+                "{}: waypoint completion and trajectory success",
+                a.run.display()
+            ),
+            x_label: x_label.into(),
+            y_label: "% of the last 100 episodes".into(),
+            y_range: Some((0.0, 100.0)),
+            h_lines: vec![(80.0, "80 % target".into())],
+            series: vec![
+                series(
+                    x,
+                    "episode/waypoint_completion",
+                    "waypoint completion",
+                    100.0,
+                ),
+                series(x, "episode/trajectory_success", "trajectory success", 100.0),
+                series(x, "episode/fall_rate", "episodes ended by a fall", 100.0),
+            ],
+        };
+        let p = out.join(file);
+        line_chart(&chart, &p, 1000, 560)?;
+        written.push(p);
+    }
+    let p = out.join("episode-length.png");
+    line_chart(
+        &LineChart {
+            title: "mean episode length".into(),
+            x_label: "training wall time (min)".into(),
+            y_label: "s".into(),
+            y_range: None,
+            h_lines: vec![],
+            series: vec![series("wall_s", "episode/length_s", "episode length", 1.0)],
+        },
+        &p,
+        1000,
+        400,
+    )?;
+    written.push(p);
+    for p in written {
+        println!("{}", p.display());
+    }
+    Ok(())
+}

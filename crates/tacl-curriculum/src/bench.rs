@@ -1,0 +1,337 @@
+//! `tacl bench curriculum`: the curriculum checked against a known answer.
+//! The policy is replaced by [`CapabilityModel`], whose failure probability
+//! of every segment is known, so the evaluator's accuracy can be set against
+//! the Bayes-optimal one, the sampler's calibration against the truth, and the
+//! sampled terrain against the capability.
+
+use std::time::Instant;
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+use tacl_descriptors::{DescriptorBatch, DescriptorConfig, SegmentRef, describe, segments_of};
+use tacl_learn::tch::Device;
+use tacl_tasks::{HardEnergy, RandomFeasibleSampler, SamplerConfig, Trajectory};
+
+use crate::Result;
+use crate::models::{CvaeEvaluator, DifficultyModel, ModelConfig, NoCvaeEvaluator};
+use crate::queues::BalancedQueues;
+use crate::sampler::{self, McmcConfig, Sampled};
+use crate::synthetic::CapabilityModel;
+
+/// Sizes of the benchmark.
+#[derive(Clone, Debug)]
+pub struct BenchConfig {
+    /// Random feasible trajectories labelled for training.
+    pub train_trajectories: usize,
+    /// Random feasible trajectories labelled for the held-out set.
+    pub test_trajectories: usize,
+    /// Queue capacity per class.
+    pub queue_size: usize,
+    /// Capabilities of the sweep, m (increasing).
+    pub capabilities_m: Vec<f32>,
+    /// Descriptor geometry.
+    pub descriptors: DescriptorConfig,
+    /// Models.
+    pub model: ModelConfig,
+    /// Sampler.
+    pub sampler: McmcConfig,
+    /// Seed.
+    pub seed: u64,
+}
+
+impl Default for BenchConfig {
+    fn default() -> Self {
+        Self {
+            train_trajectories: 6000,
+            test_trajectories: 3000,
+            queue_size: 4096,
+            capabilities_m: vec![0.15, 0.3, 0.45],
+            descriptors: DescriptorConfig::default(),
+            model: ModelConfig::default(),
+            sampler: McmcConfig::default(),
+            seed: 1,
+        }
+    }
+}
+
+/// The figures of the benchmark (the JSON of `tacl bench curriculum`).
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct CurriculumBench {
+    /// Accuracy of the CVAE evaluator on held-out balanced labels.
+    pub evaluator_accuracy: f64,
+    /// Accuracy of the Bayes classifier (known probabilities) on the same set.
+    pub bayes_accuracy: f64,
+    /// Accuracy of the no-CVAE evaluator on the same set.
+    pub evaluator_accuracy_nocvae: f64,
+    /// Mean over target bins of |true failure rate of the sampled segments - target|.
+    pub calibration_error: f64,
+    /// Per bin: (mean target, true failure rate, segments).
+    pub calibration_bins: Vec<(f64, f64, usize)>,
+    /// Capabilities of the sweep, m.
+    pub capabilities_m: Vec<f32>,
+    /// Mean largest height change crossed by a sampled segment, per capability, m.
+    pub mean_crossed_height_by_capability: Vec<f64>,
+    /// The same for uniformly random feasible segments, m (reference).
+    pub random_crossed_height_m: f64,
+    /// Descriptors per second (batched, this machine's threads).
+    pub descriptors_per_s: f64,
+    /// Segment evaluations (descriptor + score) per second inside the sampler.
+    pub sampler_segment_evals_per_s: f64,
+    /// Seconds of one full curriculum update at the default sizes (refit of
+    /// the CVAE and evaluator on full queues, then the sampler).
+    pub update_seconds: f64,
+    /// Of which the refit.
+    pub fit_seconds: f64,
+    /// Of which the sampler.
+    pub sampler_seconds: f64,
+    /// Sampler acceptance rate.
+    pub acceptance: f64,
+    /// Held-out segments.
+    pub test_segments: usize,
+}
+
+/// Scores segments with a boxed model.
+struct ModelScorer<'a>(&'a dyn DifficultyModel);
+
+impl sampler::SegmentScorer for ModelScorer<'_> {
+    fn score(&self, batch: &DescriptorBatch) -> Vec<f32> {
+        self.0.predict(batch)
+    }
+}
+
+/// Sampled trajectories of one (method, capability) for the figures.
+pub struct BenchSample {
+    /// `cvae` or `nocvae`.
+    pub method: &'static str,
+    /// Capability, m.
+    pub capability_m: f32,
+    /// The sampler's output.
+    pub sampled: Sampled,
+}
+
+/// Labels the segments of `trajs` under `model` (a failure ends a
+/// trajectory's labels, as in a rollout). Returns (segment, failed, true p).
+fn label(
+    map: &tacl_terrain::HeightMap,
+    model: &CapabilityModel,
+    trajs: &[Trajectory],
+    rng: &mut ChaCha8Rng,
+) -> Vec<(SegmentRef, bool, f32)> {
+    let mut out = Vec::new();
+    for t in trajs {
+        for i in 0..t.num_segments() {
+            let s = SegmentRef::of(t, i);
+            let p = model.failure_probability(map, &s);
+            let failed = rng.random::<f32>() < p;
+            out.push((s, failed, p));
+            if failed {
+                break;
+            }
+        }
+    }
+    out
+}
+
+/// A balanced subset of labelled segments (equal failures and successes).
+fn balance(v: &[(SegmentRef, bool, f32)]) -> Vec<(SegmentRef, bool, f32)> {
+    let f: Vec<_> = v.iter().filter(|x| x.1).cloned().collect();
+    let s: Vec<_> = v.iter().filter(|x| !x.1).cloned().collect();
+    let n = f.len().min(s.len());
+    f.into_iter().take(n).chain(s.into_iter().take(n)).collect()
+}
+
+fn batch_of(
+    map: &tacl_terrain::HeightMap,
+    cfg: &DescriptorConfig,
+    segs: &[SegmentRef],
+) -> DescriptorBatch {
+    let mut b = DescriptorBatch::new(cfg.cells());
+    describe(map, cfg, segs, &mut b);
+    b
+}
+
+fn accuracy(pred: &[f32], labels: &[bool]) -> f64 {
+    let ok = pred
+        .iter()
+        .zip(labels)
+        .filter(|(p, l)| (**p > 0.5) == **l)
+        .count();
+    ok as f64 / labels.len().max(1) as f64
+}
+
+/// Largest absolute height change over the window along a segment, m.
+fn crossed_height(map: &tacl_terrain::HeightMap, s: &SegmentRef) -> f64 {
+    let m = CapabilityModel {
+        drop_weight: 1.0,
+        turn_weight_m_per_rad: 0.0,
+        ..Default::default()
+    };
+    m.difficulty_m(map, s) as f64
+}
+
+/// Trains a model of `kind` on the queues filled from `train`.
+fn fit_model(
+    kind: &str,
+    cfg: &BenchConfig,
+    map: &tacl_terrain::HeightMap,
+    train: &[(SegmentRef, bool, f32)],
+    rng: &mut ChaCha8Rng,
+) -> Result<(Box<dyn DifficultyModel>, f64)> {
+    let mut q = BalancedQueues::new(cfg.queue_size)?;
+    for (s, f, _) in train {
+        q.push(*s, *f);
+    }
+    let set = q.balanced();
+    let segs: Vec<SegmentRef> = set.iter().map(|x| x.0).collect();
+    let y: Vec<f32> = set.iter().map(|x| f32::from(u8::from(x.1))).collect();
+    let b = batch_of(map, &cfg.descriptors, &segs);
+    let mut m: Box<dyn DifficultyModel> = if kind == "cvae" {
+        Box::new(CvaeEvaluator::new(
+            cfg.descriptors.cells(),
+            cfg.model.clone(),
+            Device::Cpu,
+        )?)
+    } else {
+        Box::new(NoCvaeEvaluator::new(
+            cfg.descriptors.rows,
+            cfg.descriptors.cols,
+            cfg.model.clone(),
+            Device::Cpu,
+        )?)
+    };
+    let t = Instant::now();
+    m.fit(&b, &y, rng);
+    Ok((m, t.elapsed().as_secs_f64()))
+}
+
+/// Runs the benchmark on `energy`'s map; also returns the sampled
+/// trajectories of every (method, capability) for the figures.
+pub fn run(energy: &HardEnergy, cfg: &BenchConfig) -> Result<(CurriculumBench, Vec<BenchSample>)> {
+    cfg.sampler.validate()?;
+    cfg.descriptors
+        .validate()
+        .map_err(|e| crate::config_err("descriptors", e.to_string()))?;
+    let map = energy.map();
+    let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
+    let mut rs = RandomFeasibleSampler::new(energy.clone(), SamplerConfig::default())
+        .map_err(|e| crate::config_err("map", e.to_string()))?;
+    let mut draw = |n: usize, rng: &mut ChaCha8Rng| -> Result<Vec<Trajectory>> {
+        (0..n)
+            .map(|_| {
+                rs.sample(rng)
+                    .map_err(|e| crate::config_err("map", e.to_string()))
+            })
+            .collect()
+    };
+    let train_t = draw(cfg.train_trajectories, &mut rng)?;
+    let test_t = draw(cfg.test_trajectories, &mut rng)?;
+    let init_t = draw(cfg.sampler.chains, &mut rng)?;
+    let mut out = CurriculumBench {
+        capabilities_m: cfg.capabilities_m.clone(),
+        ..Default::default()
+    };
+
+    // Throughput of the descriptors alone.
+    let all = segments_of(&train_t);
+    let t = Instant::now();
+    let _ = batch_of(map, &cfg.descriptors, &all);
+    out.descriptors_per_s = all.len() as f64 / t.elapsed().as_secs_f64();
+    out.random_crossed_height_m =
+        all.iter().map(|s| crossed_height(map, s)).sum::<f64>() / all.len() as f64;
+
+    let mut samples = Vec::new();
+    let mid = cfg.capabilities_m.len() / 2;
+    for (ci, &cap) in cfg.capabilities_m.iter().enumerate() {
+        let model = CapabilityModel {
+            capability_m: cap,
+            ..Default::default()
+        };
+        let train = label(map, &model, &train_t, &mut rng);
+        for kind in ["cvae", "nocvae"] {
+            // The accuracy figures and timings come from the middle capability;
+            // the sweep needs only the CVAE.
+            if kind == "nocvae" && ci != mid {
+                continue;
+            }
+            let (m, fit_s) = fit_model(kind, cfg, map, &train, &mut rng)?;
+            if ci == mid {
+                let test = balance(&label(map, &model, &test_t, &mut rng));
+                let segs: Vec<SegmentRef> = test.iter().map(|x| x.0).collect();
+                let labels: Vec<bool> = test.iter().map(|x| x.1).collect();
+                let pred = m.predict(&batch_of(map, &cfg.descriptors, &segs));
+                let acc = accuracy(&pred, &labels);
+                if kind == "cvae" {
+                    out.evaluator_accuracy = acc;
+                    out.bayes_accuracy =
+                        test.iter().map(|x| x.2.max(1.0 - x.2) as f64).sum::<f64>()
+                            / test.len().max(1) as f64;
+                    out.test_segments = test.len();
+                    out.fit_seconds = fit_s;
+                } else {
+                    out.evaluator_accuracy_nocvae = acc;
+                }
+            }
+            let sampled = sampler::run(
+                energy,
+                &cfg.descriptors,
+                &ModelScorer(m.as_ref()),
+                &init_t,
+                &cfg.sampler,
+                cfg.seed + ci as u64,
+            )?;
+            if kind == "cvae" {
+                let segs: Vec<SegmentRef> = sampled
+                    .trajectories
+                    .iter()
+                    .flat_map(|t| (0..t.num_segments()).map(move |i| SegmentRef::of(t, i)))
+                    .collect();
+                let h = segs.iter().map(|s| crossed_height(map, s)).sum::<f64>()
+                    / segs.len().max(1) as f64;
+                out.mean_crossed_height_by_capability.push(h);
+                if ci == mid {
+                    out.sampler_seconds = sampled.stats.seconds;
+                    out.sampler_segment_evals_per_s =
+                        sampled.stats.segment_evals as f64 / sampled.stats.seconds;
+                    out.acceptance = sampled.stats.acceptance;
+                    out.update_seconds = out.fit_seconds + out.sampler_seconds;
+                    // Calibration: true failure rate of the sampled segments per target bin.
+                    let edges = [0.2f32, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8];
+                    for w in edges.windows(2) {
+                        let (mut ts, mut ps, mut k) = (0.0, 0.0, 0usize);
+                        for (c, t) in sampled.trajectories.iter().enumerate() {
+                            let tar = sampled.targets[c];
+                            if tar < w[0] || tar >= w[1] && w[1] < 0.8 {
+                                continue;
+                            }
+                            for i in 0..t.num_segments() {
+                                ts += tar as f64;
+                                ps += model.failure_probability(map, &SegmentRef::of(t, i)) as f64;
+                                k += 1;
+                            }
+                        }
+                        if k > 0 {
+                            out.calibration_bins.push((ts / k as f64, ps / k as f64, k));
+                        }
+                    }
+                    out.calibration_error = out
+                        .calibration_bins
+                        .iter()
+                        .map(|(t, p, _)| (t - p).abs())
+                        .sum::<f64>()
+                        / out.calibration_bins.len().max(1) as f64;
+                }
+            }
+            samples.push(BenchSample {
+                method: if kind == "cvae" {
+                    "tacl"
+                } else {
+                    "tacl-nocvae"
+                },
+                capability_m: cap,
+                sampled,
+            });
+        }
+    }
+    Ok((out, samples))
+}

@@ -1,0 +1,50 @@
+//! The trajectory-level automatic curriculum of TACL, independent of the
+//! simulator: it sees trajectories, segment labels and a height map.
+//!
+//! * [`queues`]: balanced FIFO queues of labelled segments;
+//! * [`models`]: the CVAE over transition descriptors, the difficulty
+//!   evaluator on its latent mean, and the no-CVAE evaluator of the ablation;
+//! * [`sampler`]: the Metropolis-Hastings trajectory sampler;
+//! * [`hcl`]: the Extreme Parkour level rule (HCL-E);
+//! * [`synthetic`]: a known-answer capability model, only for checking the
+//!   curriculum (never a policy).
+
+#![warn(missing_docs)]
+
+pub mod bench;
+pub mod hcl;
+pub mod models;
+pub mod queues;
+pub mod sampler;
+pub mod synthetic;
+
+/// Errors of the curriculum.
+#[derive(Debug, thiserror::Error)]
+pub enum CurriculumError {
+    /// A configuration field out of range.
+    #[error("curriculum configuration: field `{field}`: {reason}")]
+    Config {
+        /// Field name.
+        field: String,
+        /// What is wrong, with the range.
+        reason: String,
+    },
+    /// A weights file that cannot be used.
+    #[error("{path}: {reason}")]
+    Weights {
+        /// The file.
+        path: String,
+        /// What is wrong.
+        reason: String,
+    },
+}
+
+/// Result alias of the curriculum.
+pub type Result<T, E = CurriculumError> = std::result::Result<T, E>;
+
+pub(crate) fn config_err(field: &str, reason: String) -> CurriculumError {
+    CurriculumError::Config {
+        field: field.into(),
+        reason,
+    }
+}

@@ -1,0 +1,215 @@
+//! The curriculum's parts on known cases: the MH rule, balanced queues,
+//! HCL-E promotion and demotion, the sampler reaching low energy under a
+//! synthetic scorer, model weights of the wrong shape, and bad settings.
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use tacl_curriculum::hcl::HclRule;
+use tacl_curriculum::models::{CvaeEvaluator, DifficultyModel, ModelConfig, NoCvaeEvaluator};
+use tacl_curriculum::queues::BalancedQueues;
+use tacl_curriculum::sampler::{self, McmcConfig, SegmentScorer, mh_accept};
+use tacl_descriptors::{DescriptorBatch, DescriptorConfig, SegmentRef, describe};
+use tacl_learn::tch::Device;
+use tacl_tasks::{FeasibilityConfig, HardEnergy, RandomFeasibleSampler, SamplerConfig};
+use tacl_terrain::{HeightMap, TerrainLayers, TraversabilityConfig};
+
+#[test]
+fn the_mh_rule() {
+    // Lower or equal energy: always, whatever u.
+    for u in [0.0, 0.5, 0.999_999] {
+        assert!(mh_accept(-1.0, 1e-9, u));
+        assert!(mh_accept(0.0, 1e-9, u));
+    }
+    // Higher energy at a temperature near 0: never.
+    for u in [0.0, 1e-12, 0.5] {
+        assert!(!mh_accept(1e-3, 1e-9, u));
+    }
+    // In between: exp(-1) = 0.3679.
+    assert!(mh_accept(1.0, 1.0, 0.36));
+    assert!(!mh_accept(1.0, 1.0, 0.37));
+}
+
+fn seg(x: f32) -> SegmentRef {
+    SegmentRef {
+        prev: None,
+        start: [x, 0.0],
+        end: [x + 1.0, 0.0],
+    }
+}
+
+#[test]
+fn queues_stay_balanced_and_first_in_first_out() {
+    let mut q = BalancedQueues::new(3).unwrap();
+    for i in 0..10 {
+        q.push(seg(i as f32), false);
+    }
+    q.push(seg(100.0), true);
+    assert_eq!(q.lens(), (3, 1));
+    let b = q.balanced();
+    assert_eq!(b.len(), 2);
+    assert_eq!(b.iter().filter(|x| x.1).count(), 1);
+    // The success kept is the newest one.
+    assert_eq!(b.iter().find(|x| !x.1).unwrap().0.start[0], 9.0);
+    for i in 0..5 {
+        q.push(seg(200.0 + i as f32), true);
+    }
+    let b = q.balanced();
+    assert_eq!(b.len(), 6);
+    assert_eq!(b.iter().filter(|x| x.1).count(), 3);
+    // Oldest failures left first: 100, 200, 201 are gone.
+    let mut kept: Vec<f32> = b.iter().filter(|x| x.1).map(|x| x.0.start[0]).collect();
+    kept.sort_by(f32::total_cmp);
+    assert_eq!(kept, vec![202.0, 203.0, 204.0]);
+    assert!(
+        BalancedQueues::new(0)
+            .unwrap_err()
+            .to_string()
+            .contains("queue_size")
+    );
+}
+
+#[test]
+fn hcl_promotes_demotes_and_wraps() {
+    let r = HclRule::default();
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    // vx 0.5 m/s x 20 s = 10 m: promotion beyond 8 m, demotion below 4 m.
+    assert_eq!(r.next_level(3, 8.5, 0.5, &mut rng), 4);
+    assert_eq!(r.next_level(3, 7.9, 0.5, &mut rng), 3);
+    assert_eq!(r.next_level(3, 4.1, 0.5, &mut rng), 3);
+    assert_eq!(r.next_level(3, 3.9, 0.5, &mut rng), 2);
+    assert_eq!(r.next_level(0, 0.0, 0.5, &mut rng), 0);
+    // A faster command needs a longer walk.
+    assert_eq!(r.next_level(3, 8.5, 0.8, &mut rng), 3);
+    // Solving the top level sends the robot to a random level.
+    let levels: std::collections::HashSet<u32> = (0..200)
+        .map(|_| r.next_level(9, 20.0, 0.3, &mut rng))
+        .collect();
+    assert!(
+        levels.len() > 5 && levels.iter().all(|&l| l < 10),
+        "{levels:?}"
+    );
+}
+
+/// A synthetic evaluator that reads the segment length from the mask: the
+/// difficulty grows linearly from 0.06 at 0.8 m to 0.89 at 2.0 m, so every
+/// target in [0.2, 0.8] has its segment length.
+struct ByLength;
+
+impl SegmentScorer for ByLength {
+    fn score(&self, b: &DescriptorBatch) -> Vec<f32> {
+        (0..b.len)
+            .map(|i| {
+                let c = b.cells;
+                let covered: f32 = b.m_c[i * c..(i + 1) * c].iter().sum::<f32>() / c as f32;
+                ((covered - 0.3) / 0.6).clamp(0.0, 1.0)
+            })
+            .collect()
+    }
+}
+
+#[test]
+fn the_sampler_reaches_low_energy_on_a_synthetic_evaluator() {
+    // A ramp along x (any map will do: the scorer reads segment lengths).
+    let (nx, ny) = (401, 201);
+    let h: Vec<f32> = (0..nx * ny).map(|k| (k % nx) as f32 * 0.05 * 0.2).collect();
+    let map = HeightMap::new("ramp", nx, ny, 0.05, [0.0, 0.0], h).unwrap();
+    let layers = TerrainLayers::compute(&map, &TraversabilityConfig::default()).unwrap();
+    let energy = HardEnergy::new(
+        map,
+        layers.traversable.clone(),
+        FeasibilityConfig::default(),
+    )
+    .unwrap();
+    let mut rs = RandomFeasibleSampler::new(energy.clone(), SamplerConfig::default()).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let init: Vec<_> = (0..64).map(|_| rs.sample(&mut rng).unwrap()).collect();
+    let cfg = McmcConfig {
+        chains: 64,
+        iterations: 300,
+        ..Default::default()
+    };
+    let scorer = ByLength;
+    let out = sampler::run(
+        &energy,
+        &DescriptorConfig::default(),
+        &scorer,
+        &init,
+        &cfg,
+        5,
+    )
+    .unwrap();
+    let s = &out.stats;
+    assert!(s.final_energy < 0.5 * s.initial_energy, "{s:?}");
+    assert!(s.final_mismatch < 0.05, "{s:?}");
+    assert_eq!(s.infeasible, 0, "{s:?}");
+    assert!(s.acceptance > 0.0 && s.acceptance < 1.0, "{s:?}");
+    // Same seed, same chains.
+    let again = sampler::run(
+        &energy,
+        &DescriptorConfig::default(),
+        &scorer,
+        &init,
+        &cfg,
+        5,
+    )
+    .unwrap();
+    assert_eq!(again.trajectories, out.trajectories);
+
+    // Bad target intervals are named.
+    for (a, b) in [(0.5, 0.5), (0.8, 0.2), (-0.1, 0.5), (0.2, 1.5)] {
+        let bad = McmcConfig {
+            alpha: a,
+            beta: b,
+            ..Default::default()
+        };
+        let e = sampler::run(
+            &energy,
+            &DescriptorConfig::default(),
+            &scorer,
+            &init,
+            &bad,
+            5,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("sampler.alpha"), "{e}");
+    }
+}
+
+#[test]
+fn model_weights_round_trip_and_the_wrong_shape_is_refused() {
+    let d = DescriptorConfig::default();
+    let map = HeightMap::flat(100, 100, 0.05, [0.0, 0.0], 0.0);
+    let segs: Vec<SegmentRef> = (0..8).map(|i| seg(0.3 * i as f32)).collect();
+    let mut b = DescriptorBatch::new(d.cells());
+    describe(&map, &d, &segs, &mut b);
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("cvae.safetensors");
+    tacl_learn::tch::manual_seed(1);
+    let a = CvaeEvaluator::new(d.cells(), ModelConfig::default(), Device::Cpu).unwrap();
+    a.save(&p).unwrap();
+    tacl_learn::tch::manual_seed(2);
+    let mut c = CvaeEvaluator::new(d.cells(), ModelConfig::default(), Device::Cpu).unwrap();
+    assert_ne!(a.predict(&b), c.predict(&b));
+    c.load(&p).unwrap();
+    assert_eq!(a.predict(&b), c.predict(&b));
+    let mut wrong = CvaeEvaluator::new(
+        d.cells(),
+        ModelConfig {
+            latent: 4,
+            ..Default::default()
+        },
+        Device::Cpu,
+    )
+    .unwrap();
+    let e = wrong.load(&p).unwrap_err().to_string();
+    assert!(e.contains("cvae.safetensors"), "{e}");
+    let mut other =
+        NoCvaeEvaluator::new(d.rows, d.cols, ModelConfig::default(), Device::Cpu).unwrap();
+    assert!(other.load(&p).is_err());
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    let y = vec![0.0, 1.0, 0.0, 1.0, 0.0, 1.0, 0.0, 1.0];
+    let st = other.fit(&b, &y, &mut rng);
+    assert_eq!(st.samples, 8);
+    assert_eq!(other.predict(&b).len(), 8);
+}
