@@ -87,18 +87,21 @@ impl McmcConfig {
                 format!("{} is outside the range [1, 10^5]", self.iterations),
             );
         }
-        if !(self.proposal_std_m > 0.0 && self.proposal_std_m <= 10.0)
-            || !(self.proposal_std_final_m > 0.0
-                && self.proposal_std_final_m <= self.proposal_std_m)
-        {
+        let std_ok = self.proposal_std_m > 0.0
+            && self.proposal_std_m <= 10.0
+            && self.proposal_std_final_m > 0.0
+            && self.proposal_std_final_m <= self.proposal_std_m;
+        if !std_ok {
             return bad(
                 "proposal_std_m",
                 "need 0 < proposal_std_final_m <= proposal_std_m <= 10".into(),
             );
         }
-        if !(self.temperature > 0.0 && self.temperature <= 1e3)
-            || !(self.temperature_final > 0.0 && self.temperature_final <= self.temperature)
-        {
+        let temp_ok = self.temperature > 0.0
+            && self.temperature <= 1e3
+            && self.temperature_final > 0.0
+            && self.temperature_final <= self.temperature;
+        if !temp_ok {
             return bad(
                 "temperature",
                 "need 0 < temperature_final <= temperature <= 1000".into(),

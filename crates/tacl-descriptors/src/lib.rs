@@ -256,13 +256,18 @@ impl DescriptorBatch {
     }
 }
 
-/// Describes one segment into slot `i` of `out`'s arrays (given as slices).
-fn describe_into(
-    map: &HeightMap,
-    cfg: &DescriptorConfig,
-    s: &SegmentRef,
-    parts: (&mut [f32], &mut [f32], &mut [f32], &mut [f32], &mut f32),
-) {
+/// One slot of a batch: current heights and mask, previous heights and
+/// mask, yaw.
+type Slot<'a> = (
+    &'a mut [f32],
+    &'a mut [f32],
+    &'a mut [f32],
+    &'a mut [f32],
+    &'a mut f32,
+);
+
+/// Describes one segment into one slot of a batch.
+fn describe_into(map: &HeightMap, cfg: &DescriptorConfig, s: &SegmentRef, parts: Slot) {
     let (h_c, m_c, h_p, m_p, yaw) = parts;
     patch(map, cfg, s.start, s.end, h_c, m_c);
     match s.prev {
@@ -313,7 +318,7 @@ pub fn describe_some(
 ) {
     let c = cfg.cells();
     // Disjoint slots: hand each index its own slices through raw chunks.
-    let mut slots: Vec<Option<(&mut [f32], &mut [f32], &mut [f32], &mut [f32], &mut f32)>> = out
+    let mut slots: Vec<Option<Slot>> = out
         .h_c
         .chunks_mut(c)
         .zip(out.m_c.chunks_mut(c))

@@ -111,7 +111,7 @@ fn relative_yaw_sign_wrap_and_the_first_segment() {
         // Heading 170 deg, then -170 deg: +20 deg across the wrap.
         SegmentRef {
             prev: Some([
-                3.0 + 170f32.to_radians().cos() * -1.0,
+                3.0 - 170f32.to_radians().cos(),
                 3.0 - 170f32.to_radians().sin(),
             ]),
             start: [3.0, 3.0],
@@ -134,7 +134,7 @@ fn relative_yaw_sign_wrap_and_the_first_segment() {
         b.yaw[1]
     );
     assert!((b.yaw[2] - 20f32.to_radians()).abs() < 1e-4, "{}", b.yaw[2]);
-    assert!(b.m_p[cells..2 * cells].iter().any(|&v| v == 1.0));
+    assert!(b.m_p[cells..2 * cells].contains(&1.0));
     assert!((wrap_rad(3.5) - (3.5 - std::f32::consts::TAU)).abs() < 1e-6);
     assert!((wrap_rad(-3.5) - (std::f32::consts::TAU - 3.5)).abs() < 1e-6);
 

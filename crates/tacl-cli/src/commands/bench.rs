@@ -101,12 +101,9 @@ fn run_curriculum(a: &CurriculumArgs) -> Result<()> {
         for s in &samples {
             let mut ov = tacl_terrain::preview::Overlay::default();
             for (t, d) in s.sampled.trajectories.iter().zip(&s.sampled.difficulties) {
-                for i in 0..t.num_segments() {
-                    let c = colorous::TURBO.eval_continuous(d[i].clamp(0.0, 1.0) as f64);
-                    ov.paths.push((
-                        vec![t.waypoints_m[i], t.waypoints_m[i + 1]],
-                        [c.r, c.g, c.b],
-                    ));
+                for (w, di) in t.waypoints_m.windows(2).zip(d) {
+                    let c = colorous::TURBO.eval_continuous(di.clamp(0.0, 1.0) as f64);
+                    ov.paths.push((vec![w[0], w[1]], [c.r, c.g, c.b]));
                 }
             }
             let img = tacl_terrain::preview::render(&map, &ov, 1600);
