@@ -17,6 +17,7 @@ pub mod models;
 pub mod queues;
 pub mod sampler;
 pub mod synthetic;
+pub mod tacl;
 
 /// Errors of the curriculum.
 #[derive(Debug, thiserror::Error)]

@@ -184,7 +184,7 @@ pub fn patch(
 
 /// One segment to describe: its waypoints and, unless it is a trajectory's
 /// first, the previous segment's start.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SegmentRef {
     /// Start of the previous segment (`None` for segment 0).
     pub prev: Option<[f32; 2]>,

@@ -77,6 +77,11 @@ pub struct EpisodeInfo {
     pub fell: bool,
     /// Per reward term, the episode's sum (order of [`rewards::TERMS`]).
     pub reward_terms: [f64; NUM_TERMS],
+    /// Straight-line distance of the base from the start `p0` at the end, m
+    /// (what the HCL-E rule reads).
+    pub distance_m: f32,
+    /// Commanded forward speed at the end, m/s.
+    pub command_mps: f32,
 }
 
 /// One environment's state.
@@ -843,6 +848,15 @@ impl EnvState {
                 success: completed,
                 fell,
                 reward_terms: self.ep_terms,
+                distance_m: {
+                    let p0 = self.task.waypoints_m[0];
+                    if pos[0].is_finite() && pos[1].is_finite() {
+                        ((pos[0] - p0[0] as f64).hypot(pos[1] - p0[1] as f64)) as f32
+                    } else {
+                        0.0
+                    }
+                },
+                command_mps: self.vx_cmd as f32,
             });
         }
     }

@@ -32,6 +32,8 @@ pub struct TrainConfig {
     pub policy: PolicyConfig,
     /// PPO, estimator and DAgger hyper-parameters (reference defaults).
     pub ppo: PpoConfig,
+    /// The TACL loop (`tasks.source = "tacl"` or `"tacl-nocvae"`).
+    pub curriculum: tacl_curriculum::tacl::TaclConfig,
 }
 
 /// Which height map to train on.
@@ -130,8 +132,9 @@ impl Default for RunnerConfig {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TasksConfig {
-    /// `randst` (uniformly random feasible trajectories) or `file` (the
-    /// trajectories of `file`, round robin).
+    /// The method: `randst` (uniformly random feasible trajectories), `file`
+    /// (the trajectories of `file`, drawn at random), `tacl` (the curriculum),
+    /// `tacl-nocvae` (its ablation) or `hcl` (HCL-E on map-hcl).
     pub source: String,
     /// Trajectory file for `source = "file"` (relative to the configuration
     /// file); for a `tacl map` folder, its trajectories.json is the default.
@@ -152,6 +155,9 @@ impl Default for TasksConfig {
         }
     }
 }
+
+/// The values of `tasks.source` (`tacl train --method`).
+pub const METHODS: [&str; 5] = ["randst", "file", "tacl", "tacl-nocvae", "hcl"];
 
 fn check(field: &str, ok: bool, range: &str, v: impl std::fmt::Display) -> Result<()> {
     if ok {
@@ -280,8 +286,8 @@ impl TrainConfig {
         )?;
         check(
             "tasks.source",
-            ["randst", "file"].contains(&self.tasks.source.as_str()),
-            "{randst, file}",
+            METHODS.contains(&self.tasks.source.as_str()),
+            "{randst, file, tacl, tacl-nocvae, hcl}",
             &self.tasks.source,
         )?;
         if self.tasks.source == "file" && self.tasks.file.is_none() && self.map.dir.is_none() {
@@ -305,6 +311,16 @@ impl TrainConfig {
         self.ppo
             .validate()
             .map_err(|e| TrainError::config("ppo", e))?;
+        self.curriculum
+            .validate()
+            .map_err(|e| TrainError::config("curriculum", e))?;
+        if self.tasks.source == "hcl" && self.map.dir.is_none() && self.map.preset != "map-hcl" {
+            return Err(TrainError::Config {
+                file: None,
+                field: "tasks.source".into(),
+                reason: "`hcl` runs on map-hcl (map.preset = \"map-hcl\")".into(),
+            });
+        }
         Ok(())
     }
 

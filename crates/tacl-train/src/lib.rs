@@ -15,6 +15,7 @@
 
 pub mod checkpoint;
 pub mod config;
+pub mod curriculum;
 pub mod error;
 pub mod export;
 pub mod logger;

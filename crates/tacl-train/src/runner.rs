@@ -79,12 +79,20 @@ pub struct Terrain {
     pub layers: TerrainLayers,
     /// The map folder, when the map came from one.
     pub dir: Option<PathBuf>,
+    /// map-hcl's predefined trajectories (HCL-E), when the map is one.
+    pub hcl: Option<Vec<tacl_terrain::generate::hcl::HclTrajectory>>,
+}
+
+#[derive(serde::Deserialize)]
+struct HclFile {
+    trajectories: Vec<tacl_terrain::generate::hcl::HclTrajectory>,
 }
 
 /// Builds or reads the map of `cfg`.
 pub fn load_terrain(cfg: &TrainConfig) -> Result<Terrain> {
     use tacl_terrain::generate::{hcl, map_a};
     let m = &cfg.map;
+    let mut hcl_trajectories = None;
     let (map, dir) = match &m.dir {
         Some(d) => {
             let file = if d.is_dir() {
@@ -99,6 +107,14 @@ pub fn load_terrain(cfg: &TrainConfig) -> Result<Terrain> {
                 d.clone()
             };
             let dir = d.is_dir().then(|| d.clone());
+            if let Some(text) = dir
+                .as_ref()
+                .and_then(|d| std::fs::read_to_string(d.join("trajectories.json")).ok())
+            {
+                hcl_trajectories = serde_json::from_str::<HclFile>(&text)
+                    .ok()
+                    .map(|f| f.trajectories);
+            }
             (tacl_terrain::io::load(&file)?, dir)
         }
         None => match m.preset.as_str() {
@@ -112,10 +128,11 @@ pub fn load_terrain(cfg: &TrainConfig) -> Result<Terrain> {
                 map_a::generate(&map_a::MapAConfig::default(), m.seed)?.map,
                 None,
             ),
-            _ => (
-                hcl::generate(&hcl::HclConfig::default(), &m.traversability, m.seed)?.map,
-                None,
-            ),
+            _ => {
+                let h = hcl::generate(&hcl::HclConfig::default(), &m.traversability, m.seed)?;
+                hcl_trajectories = Some(h.trajectories);
+                (h.map, None)
+            }
         },
     };
     let layers = TerrainLayers::compute(&map, &m.traversability)?;
@@ -123,6 +140,7 @@ pub fn load_terrain(cfg: &TrainConfig) -> Result<Terrain> {
         map: Arc::new(map),
         layers,
         dir,
+        hcl: hcl_trajectories,
     })
 }
 
@@ -260,10 +278,74 @@ fn mean(v: impl Iterator<Item = f64>) -> Option<f64> {
     (n > 0).then(|| s / n as f64)
 }
 
-/// Trains with the default task source of `cfg` (RandST or a file).
+/// Builds the task source of `cfg.tasks.source`: RandST, a file, TACL, TACL
+/// without the CVAE, or HCL-E.
+pub fn method_tasks(
+    cfg: &TrainConfig,
+    terrain: &Terrain,
+    ctx: &FactoryContext,
+) -> Result<Box<dyn TrainingTasks>> {
+    match cfg.tasks.source.as_str() {
+        m @ ("tacl" | "tacl-nocvae") => {
+            let energy = tacl_tasks::HardEnergy::new(
+                terrain.map.clone(),
+                terrain.layers.traversable.clone(),
+                cfg.tasks.feasibility.clone(),
+            )?;
+            let cvae = m == "tacl";
+            let t = tacl_curriculum::tacl::Tacl::new(
+                cfg.curriculum.clone(),
+                energy,
+                cfg.tasks.sampler.clone(),
+                cfg.runner.num_envs,
+                cvae,
+                cfg.seed,
+            )
+            .map_err(|e| TrainError::config("curriculum", e))?;
+            Ok(Box::new(crate::curriculum::TaclTasks::new(
+                t,
+                cvae,
+                ctx.run_dir,
+            )))
+        }
+        "hcl" => {
+            let hcl = terrain.hcl.as_ref().ok_or_else(|| {
+                TrainError::config(
+                    "tasks.source",
+                    "`hcl` needs map-hcl and its trajectories.json",
+                )
+            })?;
+            let list = hcl
+                .iter()
+                .map(|h| {
+                    let mut w = vec![h.spawn_m];
+                    w.extend(&h.waypoints_m);
+                    (
+                        tacl_tasks::Trajectory {
+                            id: h.id as u64,
+                            waypoints_m: w,
+                            level: Some(h.level as u32),
+                        },
+                        h.level as u32,
+                        h.column,
+                    )
+                })
+                .collect();
+            Ok(Box::new(crate::curriculum::HclTasks::new(
+                list,
+                cfg.runner.num_envs,
+                cfg.env.episode.episode_length_s as f32,
+                cfg.seed,
+            )?))
+        }
+        _ => default_tasks(cfg, terrain),
+    }
+}
+
+/// Trains with the task source of `cfg.tasks.source`.
 pub fn train(cfg: Option<&TrainConfig>, out: &Path, opts: &TrainOptions) -> Result<TrainSummary> {
-    train_with(cfg, out, opts, &mut |cfg, terrain, _| {
-        default_tasks(cfg, terrain)
+    train_with(cfg, out, opts, &mut |cfg, terrain, ctx| {
+        method_tasks(cfg, terrain, ctx)
     })
 }
 

@@ -24,6 +24,9 @@ pub struct TrainArgs {
     /// Override runner.max_wall_s (also on a resume).
     #[arg(long)]
     pub max_wall_s: Option<f64>,
+    /// The method (sets tasks.source): randst, file, tacl, tacl-nocvae or hcl.
+    #[arg(long)]
+    pub method: Option<String>,
 }
 
 /// Runs `tacl train`.
@@ -45,6 +48,9 @@ pub fn run(a: &TrainArgs) -> Result<()> {
         }
         if let Some(s) = a.max_wall_s {
             c.runner.max_wall_s = s;
+        }
+        if let Some(m) = &a.method {
+            c.tasks.source = m.clone();
         }
         c.validate()?;
     }

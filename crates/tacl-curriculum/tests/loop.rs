@@ -1,0 +1,97 @@
+//! The closed loop without a simulator: evaluation environments get random
+//! feasible trajectories, their segments are labelled by the known-answer
+//! capability model, and an update refits the evaluator and replaces the task
+//! set with feasible sampled trajectories of moderate predicted difficulty.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use tacl_curriculum::synthetic::CapabilityModel;
+use tacl_curriculum::tacl::{Tacl, TaclConfig};
+use tacl_descriptors::SegmentRef;
+use tacl_tasks::{FeasibilityConfig, HardEnergy, SamplerConfig};
+use tacl_terrain::generate::map_a::{MapAConfig, generate};
+use tacl_terrain::{TerrainLayers, TraversabilityConfig};
+
+#[test]
+fn an_update_refits_and_samples_feasible_tasks_and_the_state_round_trips() {
+    tacl_learn::tch::manual_seed(1);
+    let map = generate(&MapAConfig::default(), 1).unwrap().map;
+    let layers = TerrainLayers::compute(&map, &TraversabilityConfig::default()).unwrap();
+    let energy = HardEnergy::new(
+        map.clone(),
+        layers.traversable.clone(),
+        FeasibilityConfig::default(),
+    )
+    .unwrap();
+    let mut cfg = TaclConfig {
+        update_every_iterations: 10,
+        min_update_gap_iterations: 5,
+        min_labels_per_class: 32,
+        ..Default::default()
+    };
+    cfg.sampler.chains = 64;
+    cfg.sampler.iterations = 30;
+    cfg.model.epochs = 5;
+    let mut t = Tacl::new(
+        cfg.clone(),
+        energy.clone(),
+        SamplerConfig::default(),
+        8,
+        true,
+        3,
+    )
+    .unwrap();
+    assert_eq!(t.eval_envs(), 2);
+    let truth = CapabilityModel::default();
+    let mut rng = ChaCha8Rng::seed_from_u64(4);
+    // Too early, and too few labels: nothing happens.
+    assert!(t.maybe_update(3).unwrap().is_none());
+    let mut episodes = 0;
+    while t.label_counts().0.min(t.label_counts().1) < 32 {
+        let env = episodes % 8;
+        let tr = t.next_task(env).unwrap();
+        let mut reached = 0;
+        for i in 0..tr.num_segments() {
+            let p = truth.failure_probability(&map, &SegmentRef::of(&tr, i));
+            let ok = rng.random::<f32>() >= p;
+            t.record_segment(tr.id, i, ok);
+            if !ok {
+                break;
+            }
+            reached += 1;
+        }
+        t.record_episode(tr.id, reached as f32 / tr.num_segments() as f32);
+        episodes += 1;
+        assert!(episodes < 200_000, "labels never balanced");
+    }
+    assert!(t.maybe_update(4).unwrap().is_none(), "not before the gap");
+    let log = t.maybe_update(10).unwrap().expect("scheduled update");
+    assert_eq!(log.update, 1);
+    assert_eq!(log.trigger, "schedule");
+    assert!(log.accuracy.unwrap() > 0.6, "{log:?}");
+    assert_eq!(log.trajectories.len(), 64);
+    assert!(log.trajectories.iter().all(|tr| energy.is_feasible(tr)));
+    assert!(
+        (0.05..0.95).contains(&log.mean_predicted_difficulty),
+        "{log:?}"
+    );
+    assert_eq!(t.tasks(), &log.trajectories[..]);
+    // Curriculum environments now draw from the new set.
+    let tr = t.next_task(7).unwrap();
+    assert!(
+        log.trajectories
+            .iter()
+            .any(|x| x.waypoints_m == tr.waypoints_m)
+    );
+
+    // The state and the model round-trip into a fresh loop.
+    let dir = tempfile::tempdir().unwrap();
+    let w = dir.path().join("cvae.safetensors");
+    t.save_model(&w).unwrap();
+    let state = t.state();
+    let mut u = Tacl::new(cfg, energy, SamplerConfig::default(), 8, true, 3).unwrap();
+    u.restore(serde_json::from_str(&serde_json::to_string(&state).unwrap()).unwrap());
+    u.load_model(&w).unwrap();
+    assert_eq!(u.tasks(), t.tasks());
+    assert_eq!(u.label_counts(), t.label_counts());
+}
