@@ -23,6 +23,8 @@ enum Command {
     Demo(commands::demo::DemoArgs),
     /// Train a policy: `tacl train --config run.toml --out runs/name`.
     Train(commands::train::TrainArgs),
+    /// Transition descriptors of given trajectories as PNGs.
+    Descriptors(commands::descriptors::DescriptorsArgs),
     /// Learning curves of a run (PNG) from its metrics.jsonl.
     Plot(commands::plot::PlotArgs),
     /// Export a run's actor as ONNX.
@@ -39,6 +41,7 @@ fn main() -> std::process::ExitCode {
         Command::Train(a) => commands::train::run(a),
         Command::Export(a) => commands::export::run(a),
         Command::Plot(a) => commands::plot::run(a),
+        Command::Descriptors(a) => commands::descriptors::run(a),
         Command::Bench(a) => commands::bench::run(a),
     };
     match result {

@@ -243,3 +243,77 @@ fn bad_configurations_and_checkpoints_are_refused_and_leave_the_run_as_it_was() 
         text(&o)
     );
 }
+
+#[test]
+fn descriptors_are_written_as_pngs_and_bad_trajectory_files_are_refused() {
+    let root = tempfile::tempdir().unwrap();
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    let map = root.path().join("map");
+    let o = tacl(
+        &[
+            "map",
+            "--preset",
+            "map-a",
+            "--seed",
+            "1",
+            "--out",
+            &s(&map),
+            "--preview-px",
+            "200",
+        ],
+        &[],
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let traj = root.path().join("t.json");
+    std::fs::write(
+        &traj,
+        r#"{"trajectories": [{"id": 3, "waypoints_m": [[2.0, 2.0], [3.5, 2.0], [3.5, 3.5]]}]}"#,
+    )
+    .unwrap();
+    let out = root.path().join("desc");
+    let o = tacl(
+        &[
+            "descriptors",
+            "--map",
+            &s(&map),
+            "--trajectories",
+            &s(&traj),
+            "--out",
+            &s(&out),
+        ],
+        &[],
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(out.join("traj3_seg0.png").is_file() && out.join("traj3_seg1.png").is_file());
+    assert!(
+        text(&o).contains("traj 3 segment 1: relative yaw +90.0 deg"),
+        "{}",
+        text(&o)
+    );
+    for (body, needle) in [
+        (
+            r#"{"trajectories": [{"id": 1, "waypoints_m": [[2.0, 2.0]]}]}"#,
+            "at least 2",
+        ),
+        (
+            r#"{"trajectories": [{"id": 1, "waypoints_m": [[2.0, 2.0], [1e999, 2.0]]}]}"#,
+            "t.json",
+        ),
+    ] {
+        std::fs::write(&traj, body).unwrap();
+        let o = tacl(
+            &[
+                "descriptors",
+                "--map",
+                &s(&map),
+                "--trajectories",
+                &s(&traj),
+                "--out",
+                &s(&out),
+            ],
+            &[],
+        );
+        assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+        assert!(text(&o).contains(needle), "`{needle}` not in {}", text(&o));
+    }
+}

@@ -2,6 +2,7 @@
 
 pub mod bench;
 pub mod demo;
+pub mod descriptors;
 pub mod export;
 pub mod map;
 pub mod plot;
