@@ -250,10 +250,8 @@ pub fn run(energy: &HardEnergy, cfg: &BenchConfig) -> Result<(CurriculumBench, V
         let train = label(map, &model, &train_t, &mut rng);
         for kind in ["cvae", "nocvae"] {
             // The accuracy figures and timings come from the middle capability;
-            // the sweep needs only the CVAE.
-            if kind == "nocvae" && ci != mid {
-                continue;
-            }
+            // the sweep (crossed heights) reads the CVAE; both methods get a
+            // figure at every capability.
             let (m, fit_s) = fit_model(kind, cfg, map, &train, &mut rng)?;
             if ci == mid {
                 let test = balance(&label(map, &model, &test_t, &mut rng));
