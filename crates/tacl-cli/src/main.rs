@@ -29,6 +29,10 @@ enum Command {
     Plot(commands::plot::PlotArgs),
     /// Export a run's actor as ONNX.
     Export(commands::export::ExportArgs),
+    /// Evaluate a checkpoint with one of the paper's protocols.
+    Eval(commands::eval::EvalArgs),
+    /// Train several methods at equal budget, evaluate them, write a report.
+    Experiment(commands::experiment::ExperimentArgs),
     /// Benchmarks that print their figures (speed of the simulator, ...).
     Bench(commands::bench::BenchArgs),
 }
@@ -40,6 +44,8 @@ fn main() -> std::process::ExitCode {
         Command::Demo(a) => commands::demo::run(a),
         Command::Train(a) => commands::train::run(a),
         Command::Export(a) => commands::export::run(a),
+        Command::Eval(a) => commands::eval::run(a),
+        Command::Experiment(a) => commands::experiment::run(a),
         Command::Plot(a) => commands::plot::run(a),
         Command::Descriptors(a) => commands::descriptors::run(a),
         Command::Bench(a) => commands::bench::run(a),

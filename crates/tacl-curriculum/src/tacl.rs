@@ -520,6 +520,17 @@ impl Tacl {
         self.model.load(path)
     }
 
+    /// Predicted failure probability of each of `segments` under the current
+    /// model (evaluation of a checkpoint's evaluator on new labels).
+    pub fn predict_segments(&self, segments: &[SegmentRef]) -> Vec<f32> {
+        self.model.predict(&self.describe(segments))
+    }
+
+    /// Whether a model has been fitted yet.
+    pub fn is_fitted(&self) -> bool {
+        self.fitted
+    }
+
     /// The model's name.
     pub fn model_name(&self) -> &'static str {
         self.model.name()

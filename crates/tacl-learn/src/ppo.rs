@@ -395,6 +395,28 @@ impl Ppo {
         })
     }
 
+    /// `data` as a `rows x cols` tensor on the learner's device; on the CPU
+    /// without a copy (the rollout's observations are hundreds of MB at the
+    /// reference sizes). The tensor must not outlive `data`.
+    fn borrowed(&self, data: &[f32], cols: usize) -> Tensor {
+        if self.vs.device() != Device::Cpu {
+            return self.tensor(data, cols);
+        }
+        let rows = (data.len() / cols) as i64;
+        // SAFETY: `data` is a live, contiguous f32 slice of rows x cols values;
+        // the caller keeps the tensor (and every view of it) within `data`'s
+        // borrow, and libtorch only reads it (index_select copies).
+        unsafe {
+            Tensor::from_blob(
+                data.as_ptr().cast::<u8>(),
+                &[rows, cols as i64],
+                &[cols as i64, 1],
+                Kind::Float,
+                Device::Cpu,
+            )
+        }
+    }
+
     fn tensor(&self, data: &[f32], cols: usize) -> Tensor {
         Tensor::from_slice(data)
             .view([-1, cols as i64])
@@ -512,7 +534,7 @@ impl Ppo {
     pub fn update(&mut self, storage: &RolloutStorage, rng: &mut ChaCha8Rng) -> UpdateStats {
         let n = storage.steps * storage.envs;
         let dev = self.vs.device();
-        let obs = self.tensor(&storage.obs, storage.obs_dim);
+        let obs = self.borrowed(&storage.obs, storage.obs_dim);
         let actions = self.tensor(&storage.actions, storage.act_dim);
         let old_mu = self.tensor(&storage.mu, storage.act_dim);
         let old_sigma = self.tensor(&storage.sigma, storage.act_dim);

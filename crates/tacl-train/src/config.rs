@@ -51,6 +51,12 @@ pub struct MapConfig {
     pub flat_size_m: [f32; 2],
     /// Waypoint traversability rule (cliff edges, pits, border).
     pub traversability: TraversabilityConfig,
+    /// Generator settings of the `map-a` preset (the paper's map by default;
+    /// `tacl demo` uses a smaller one). See tacl-terrain's `MapAConfig`.
+    pub map_a: tacl_terrain::generate::map_a::MapAConfig,
+    /// Generator settings of the `map-hcl` preset (the reference's by
+    /// default). See tacl-terrain's `HclConfig`.
+    pub map_hcl: tacl_terrain::generate::hcl::HclConfig,
 }
 
 impl Default for MapConfig {
@@ -61,6 +67,8 @@ impl Default for MapConfig {
             dir: None,
             flat_size_m: [24.0, 24.0],
             traversability: TraversabilityConfig::default(),
+            map_a: Default::default(),
+            map_hcl: Default::default(),
         }
     }
 }
@@ -106,6 +114,12 @@ pub struct RunnerConfig {
     pub device: String,
     /// Show the progress bar (also off when stderr is not a terminal).
     pub progress: bool,
+    /// Start a new run from these policy weights (a checkpoint's
+    /// `policy.safetensors` of the same network shape; relative to the
+    /// configuration file) instead of a random initialisation; the optimiser
+    /// starts afresh. Ignored on `--resume`. `tacl demo` starts from the flat
+    /// walking policy in assets/policies/.
+    pub init_policy: Option<PathBuf>,
 }
 
 impl Default for RunnerConfig {
@@ -124,6 +138,7 @@ impl Default for RunnerConfig {
             episode_window: 100,
             device: "auto".into(),
             progress: true,
+            init_policy: None,
         }
     }
 }
@@ -197,6 +212,7 @@ impl TrainConfig {
         };
         resolve(&mut cfg.map.dir);
         resolve(&mut cfg.tasks.file);
+        resolve(&mut cfg.runner.init_policy);
         cfg.validate().map_err(|e| e.in_file(path))?;
         Ok(cfg)
     }
@@ -277,6 +293,25 @@ impl TrainConfig {
             "{flat, map-a, map-hcl}",
             &self.map.preset,
         )?;
+        if let Some(p) = &self.runner.init_policy
+            && !p.is_file()
+        {
+            return Err(TrainError::config(
+                "runner.init_policy",
+                format!(
+                    "{}: no such file (a checkpoint's policy.safetensors)",
+                    p.display()
+                ),
+            ));
+        }
+        self.map
+            .map_a
+            .validate()
+            .map_err(|e| TrainError::config("map.map_a", e))?;
+        self.map
+            .map_hcl
+            .validate()
+            .map_err(|e| TrainError::config("map.map_hcl", e))?;
         let [fx, fy] = self.map.flat_size_m;
         check(
             "map.flat_size_m",

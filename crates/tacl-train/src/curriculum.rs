@@ -110,28 +110,32 @@ impl TrainingTasks for TaclTasks {
     }
 
     fn load(&mut self, dir: &Path) -> Result<()> {
-        let p = dir.join("tacl_state.json");
-        let text = std::fs::read_to_string(&p).map_err(|e| TrainError::Checkpoint {
-            path: p.clone(),
+        load_tacl_state(&mut self.tacl, dir)
+    }
+}
+
+/// Restores a TACL loop (task set, labels, evaluator weights) from the
+/// `tasks/` folder of a checkpoint.
+pub fn load_tacl_state(tacl: &mut Tacl, dir: &Path) -> Result<()> {
+    let p = dir.join("tacl_state.json");
+    let text = std::fs::read_to_string(&p).map_err(|e| TrainError::Checkpoint {
+        path: p.clone(),
+        reason: e.to_string(),
+    })?;
+    let s: TaclState = serde_json::from_str(&text).map_err(|e| TrainError::Checkpoint {
+        path: p.clone(),
+        reason: format!("corrupt: {e}"),
+    })?;
+    let fitted = s.fitted;
+    tacl.restore(s);
+    let w = dir.join(format!("{}.safetensors", tacl.model_name()));
+    if fitted || w.exists() {
+        tacl.load_model(&w).map_err(|e| TrainError::Checkpoint {
+            path: w.clone(),
             reason: e.to_string(),
         })?;
-        let s: TaclState = serde_json::from_str(&text).map_err(|e| TrainError::Checkpoint {
-            path: p.clone(),
-            reason: format!("corrupt: {e}"),
-        })?;
-        let fitted = s.fitted;
-        self.tacl.restore(s);
-        let w = dir.join(format!("{}.safetensors", self.tacl.model_name()));
-        if fitted || w.exists() {
-            self.tacl
-                .load_model(&w)
-                .map_err(|e| TrainError::Checkpoint {
-                    path: w.clone(),
-                    reason: e.to_string(),
-                })?;
-        }
-        Ok(())
     }
+    Ok(())
 }
 
 /// HCL-E: every environment keeps a column (obstacle family and instance) for

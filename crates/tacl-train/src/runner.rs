@@ -81,6 +81,8 @@ pub struct Terrain {
     pub dir: Option<PathBuf>,
     /// map-hcl's predefined trajectories (HCL-E), when the map is one.
     pub hcl: Option<Vec<tacl_terrain::generate::hcl::HclTrajectory>>,
+    /// map-a's platforms and blocks, when the map is one.
+    pub obstacles: Option<Vec<tacl_terrain::generate::map_a::MapAObstacle>>,
 }
 
 #[derive(serde::Deserialize)]
@@ -88,11 +90,17 @@ struct HclFile {
     trajectories: Vec<tacl_terrain::generate::hcl::HclTrajectory>,
 }
 
+#[derive(serde::Deserialize)]
+struct MapAFile {
+    obstacles: Vec<tacl_terrain::generate::map_a::MapAObstacle>,
+}
+
 /// Builds or reads the map of `cfg`.
 pub fn load_terrain(cfg: &TrainConfig) -> Result<Terrain> {
     use tacl_terrain::generate::{hcl, map_a};
     let m = &cfg.map;
     let mut hcl_trajectories = None;
+    let mut obstacles = None;
     let (map, dir) = match &m.dir {
         Some(d) => {
             let file = if d.is_dir() {
@@ -114,6 +122,9 @@ pub fn load_terrain(cfg: &TrainConfig) -> Result<Terrain> {
                 hcl_trajectories = serde_json::from_str::<HclFile>(&text)
                     .ok()
                     .map(|f| f.trajectories);
+                obstacles = serde_json::from_str::<MapAFile>(&text)
+                    .ok()
+                    .map(|f| f.obstacles);
             }
             (tacl_terrain::io::load(&file)?, dir)
         }
@@ -124,12 +135,13 @@ pub fn load_terrain(cfg: &TrainConfig) -> Result<Terrain> {
                 let ny = (m.flat_size_m[1] / cell).round() as usize;
                 (HeightMap::flat(nx, ny, cell, [0.0, 0.0], 0.0), None)
             }
-            "map-a" => (
-                map_a::generate(&map_a::MapAConfig::default(), m.seed)?.map,
-                None,
-            ),
+            "map-a" => {
+                let a = map_a::generate(&m.map_a, m.seed)?;
+                obstacles = Some(a.obstacles);
+                (a.map, None)
+            }
             _ => {
-                let h = hcl::generate(&hcl::HclConfig::default(), &m.traversability, m.seed)?;
+                let h = hcl::generate(&m.map_hcl, &m.traversability, m.seed)?;
                 hcl_trajectories = Some(h.trajectories);
                 (h.map, None)
             }
@@ -141,6 +153,7 @@ pub fn load_terrain(cfg: &TrainConfig) -> Result<Terrain> {
         layers,
         dir,
         hcl: hcl_trajectories,
+        obstacles,
     })
 }
 
@@ -210,8 +223,13 @@ pub struct TrainOptions {
 
 /// Writes `text` to `path` atomically (temporary file, then rename).
 pub fn write_atomic(path: &Path, text: &str) -> Result<()> {
+    write_atomic_bytes(path, text.as_bytes())
+}
+
+/// Writes `bytes` to `path` through a temporary file and a rename.
+pub fn write_atomic_bytes(path: &Path, bytes: &[u8]) -> Result<()> {
     let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, text).map_err(|e| TrainError::io(&tmp, e))?;
+    std::fs::write(&tmp, bytes).map_err(|e| TrainError::io(&tmp, e))?;
     std::fs::rename(&tmp, path).map_err(|e| TrainError::io(path, e))
 }
 
@@ -278,6 +296,28 @@ fn mean(v: impl Iterator<Item = f64>) -> Option<f64> {
     (n > 0).then(|| s / n as f64)
 }
 
+/// The TACL loop of a run (`cvae`: the paper's model, otherwise the ablation).
+pub fn build_tacl(
+    cfg: &TrainConfig,
+    terrain: &Terrain,
+    cvae: bool,
+) -> Result<tacl_curriculum::tacl::Tacl> {
+    let energy = tacl_tasks::HardEnergy::new(
+        terrain.map.clone(),
+        terrain.layers.traversable.clone(),
+        cfg.tasks.feasibility.clone(),
+    )?;
+    tacl_curriculum::tacl::Tacl::new(
+        cfg.curriculum.clone(),
+        energy,
+        cfg.tasks.sampler.clone(),
+        cfg.runner.num_envs,
+        cvae,
+        cfg.seed,
+    )
+    .map_err(|e| TrainError::config("curriculum", e))
+}
+
 /// Builds the task source of `cfg.tasks.source`: RandST, a file, TACL, TACL
 /// without the CVAE, or HCL-E.
 pub fn method_tasks(
@@ -287,21 +327,8 @@ pub fn method_tasks(
 ) -> Result<Box<dyn TrainingTasks>> {
     match cfg.tasks.source.as_str() {
         m @ ("tacl" | "tacl-nocvae") => {
-            let energy = tacl_tasks::HardEnergy::new(
-                terrain.map.clone(),
-                terrain.layers.traversable.clone(),
-                cfg.tasks.feasibility.clone(),
-            )?;
             let cvae = m == "tacl";
-            let t = tacl_curriculum::tacl::Tacl::new(
-                cfg.curriculum.clone(),
-                energy,
-                cfg.tasks.sampler.clone(),
-                cfg.runner.num_envs,
-                cvae,
-                cfg.seed,
-            )
-            .map_err(|e| TrainError::config("curriculum", e))?;
+            let t = build_tacl(cfg, terrain, cvae)?;
             Ok(Box::new(crate::curriculum::TaclTasks::new(
                 t,
                 cvae,
@@ -400,6 +427,11 @@ pub fn train_with(
         method: tasks.name().to_string(),
         ..Default::default()
     };
+    let resuming = opts.resume && ckpts.latest().is_some();
+    if !resuming && let Some(p) = &r.init_policy {
+        ppo.load_weights(p)?;
+        eprintln!("initial policy from {}", p.display());
+    }
     if opts.resume
         && let Some((_, dir)) = ckpts.latest()
     {

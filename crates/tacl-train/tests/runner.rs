@@ -22,6 +22,10 @@ pub fn tiny_config() -> TrainConfig {
         progress = false
         [tasks.sampler]
         num_waypoints = 3
+        [env.episode]
+        # Short episodes, so that some end within the run and the episode
+        # statistics are logged.
+        episode_length_s = 0.4
         [policy]
         actor_hidden = [32, 32]
         critic_hidden = [32, 32]

@@ -1,71 +1,62 @@
-//! `tacl demo`: the main job on its embedded default. Until training lands it
-//! generates and renders the built-in maps and writes a report.
+//! `tacl demo`: the main job on its embedded default: a short TACL run on a
+//! small built-in map (configs/experiments/demo.toml, compiled in), its
+//! checkpoints evaluated, and a report whose figures show where the
+//! curriculum sent the robot.
 
-use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use anyhow::Result;
-use tacl_terrain::Preset;
+use tacl_eval::experiment::{self, ExperimentConfig};
 
-use super::map::{MapConfigFile, generate_preset};
+/// The embedded default.
+const DEMO: &str = include_str!("../../../../configs/experiments/demo.toml");
+/// Its initial policy (the flat-ground walker of docs/learning.md).
+const POLICY: &[u8] = include_bytes!("../../../../assets/policies/go2-flat-cpu.safetensors");
 
 /// Arguments of `tacl demo`.
 #[derive(clap::Args, Debug)]
 pub struct DemoArgs {
-    /// Output folder for the maps and report.md.
+    /// Output folder (report.md, figures/, runs/, evals/).
     #[arg(long, default_value = "out/demo")]
     pub out: PathBuf,
-    /// Seed of the built-in maps.
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
+    /// Override the training budget, environment steps (a quicker look).
+    #[arg(long)]
+    pub env_steps: Option<u64>,
 }
 
 /// Runs `tacl demo`.
-pub fn run(args: &DemoArgs) -> Result<()> {
-    std::fs::create_dir_all(&args.out)?;
-    let cfg = MapConfigFile::default();
-    let mut report =
-        String::from("# tacl demo report\n\nBuilt-in maps, generated with `tacl demo`.\n\n");
-    writeln!(
-        report,
-        "| map | seed | samples | extent (m) | heights (m) | traversable |"
-    )?;
-    writeln!(report, "|---|---|---|---|---|---|")?;
-    let mut pictures = String::new();
-    for preset in Preset::ALL {
-        let g = generate_preset(preset, args.seed, &cfg, &args.out.join(preset.name()), 2000)?;
-        let s = &g.summary;
-        println!(
-            "{}: {} x {} samples, heights {:.3}..{:.3} m, traversable {:.1} %",
-            preset,
-            s.samples[0],
-            s.samples[1],
-            s.height_range_m[0],
-            s.height_range_m[1],
-            100.0 * s.traversable_fraction
+pub fn run(a: &DemoArgs) -> Result<()> {
+    // The embedded initial policy goes beside the report; the file's own
+    // `init_policy` (for `tacl experiment`) is replaced by it.
+    std::fs::create_dir_all(&a.out)?;
+    let policy = a.out.join("initial-policy.safetensors");
+    tacl_train::runner::write_atomic_bytes(&policy, POLICY)?;
+    let mut table: toml::Table = toml::from_str(DEMO)?;
+    if let Some(toml::Value::Table(t)) = table.get_mut("train")
+        && let Some(toml::Value::Table(r)) = t.get_mut("runner")
+    {
+        r.insert(
+            "init_policy".into(),
+            toml::Value::String(std::path::absolute(&policy)?.display().to_string()),
         );
-        writeln!(
-            report,
-            "| {} | {} | {} x {} | {:.2} x {:.2} | {:.3} .. {:.3} | {:.1} % |",
-            preset,
-            args.seed,
-            s.samples[0],
-            s.samples[1],
-            s.extent_m[0],
-            s.extent_m[1],
-            s.height_range_m[0],
-            s.height_range_m[1],
-            100.0 * s.traversable_fraction
-        )?;
-        writeln!(
-            pictures,
-            "\n## {preset}\n\n![{preset}]({}/preview.png)",
-            preset.name()
-        )?;
     }
-    report.push_str(&pictures);
-    let path = args.out.join("report.md");
-    std::fs::write(&path, report)?;
-    println!("report: {}", path.display());
+    let mut cfg = ExperimentConfig::parse(&toml::to_string(&table)?, &a.out)?;
+    if let Some(s) = a.env_steps {
+        cfg.env_steps = s;
+        cfg.validate()?;
+    }
+    let s = experiment::run(&cfg, &a.out, true)?;
+    for (m, r) in &s.methods {
+        println!(
+            "{m}: {} success {:.1} % [{:.1}, {:.1}] after {} env steps ({:.0} s of training)",
+            s.protocol,
+            100.0 * r.success,
+            100.0 * r.ci_low,
+            100.0 * r.ci_high,
+            r.env_steps,
+            r.wall_s
+        );
+    }
+    println!("report: {}", a.out.join("report.md").display());
     Ok(())
 }

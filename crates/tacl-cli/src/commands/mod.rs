@@ -3,6 +3,8 @@
 pub mod bench;
 pub mod demo;
 pub mod descriptors;
+pub mod eval;
+pub mod experiment;
 pub mod export;
 pub mod map;
 pub mod plot;

@@ -1,0 +1,96 @@
+//! `tacl eval`: one evaluation protocol on one checkpoint of a run.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use tacl_eval::{EvalOptions, Protocol, ProtocolConfig};
+
+/// Arguments of `tacl eval`.
+#[derive(clap::Args, Debug)]
+pub struct EvalArgs {
+    /// Run folder.
+    #[arg(long)]
+    pub run: PathBuf,
+    /// Checkpoint (iterations done); default the newest.
+    #[arg(long)]
+    pub checkpoint: Option<u64>,
+    /// map-a-climb, hcl-max, approach or random-feasible.
+    #[arg(long)]
+    pub protocol: String,
+    /// Write the result here as JSON.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Protocol sizes (a TOML file of `ProtocolConfig` fields); defaults are the paper's counts.
+    #[arg(long)]
+    pub protocol_config: Option<PathBuf>,
+    /// Parallel environments.
+    #[arg(long, default_value_t = 256)]
+    pub envs: usize,
+    /// Threads.
+    #[arg(long, default_value_t = 2)]
+    pub threads: usize,
+    /// Seed of the trials and environments.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+}
+
+/// Runs `tacl eval`.
+pub fn run(a: &EvalArgs) -> Result<()> {
+    let protocol = Protocol::parse(&a.protocol)?;
+    let pc = match &a.protocol_config {
+        Some(p) => {
+            let text =
+                std::fs::read_to_string(p).map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?;
+            toml::from_str::<ProtocolConfig>(&text)
+                .map_err(|e| anyhow::anyhow!("{}: {}", p.display(), e.message()))?
+        }
+        None => ProtocolConfig::default(),
+    };
+    let opts = EvalOptions {
+        protocol: pc,
+        num_envs: a.envs,
+        num_threads: a.threads,
+        seed: a.seed,
+        progress: true,
+    };
+    let r = tacl_eval::evaluate(&a.run, a.checkpoint, protocol, &opts)?;
+    let pct = |x: f64| 100.0 * x;
+    println!(
+        "{} on {} (iteration {}, {} env steps): success {:.1} % [{:.1}, {:.1}] over {} trials, \
+         waypoint completion {:.1} %, falls {:.1} %, {:.0} s",
+        protocol,
+        a.run.display(),
+        r.iteration,
+        r.env_steps,
+        pct(r.success.rate),
+        pct(r.success.ci_low),
+        pct(r.success.ci_high),
+        r.success.trials,
+        pct(r.mean_completion),
+        pct(r.fall_rate),
+        r.wall_s
+    );
+    for g in r.by_height.iter().chain(&r.groups) {
+        println!(
+            "  {:<24} {:5.1} % [{:5.1}, {:5.1}]  n={}",
+            g.key,
+            pct(g.success.rate),
+            pct(g.success.ci_low),
+            pct(g.success.ci_high),
+            g.success.trials
+        );
+    }
+    if let Some(acc) = r.evaluator_accuracy {
+        println!(
+            "  evaluator accuracy {:.3} on {} labelled segments",
+            acc, r.labelled_segments
+        );
+    }
+    if let Some(e) = r.sampler_energy {
+        println!("  sampler energy (last update) {e:.4}");
+    }
+    if let Some(p) = &a.json {
+        tacl_eval::experiment::write_json(p, &r)?;
+    }
+    Ok(())
+}

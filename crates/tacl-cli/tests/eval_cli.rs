@@ -1,0 +1,122 @@
+//! `tacl eval` end to end on a tiny flat run, and its bad input: an unknown
+//! protocol, a run without checkpoints, a protocol whose map the run lacks.
+
+use std::process::Command;
+
+const TINY: &str = r#"
+seed = 3
+[map]
+preset = "flat"
+flat_size_m = [8.0, 8.0]
+[runner]
+num_envs = 8
+num_threads = 1
+steps_per_env = 8
+max_iterations = 2
+save_interval = 2
+progress = false
+[env.episode]
+episode_length_s = 4.0
+[policy]
+actor_hidden = [32, 32]
+critic_hidden = [32, 32]
+scan_encoder = [16, 8]
+priv_encoder = [16, 8]
+estimator_hidden = [16]
+[ppo]
+mini_batches = 2
+learning_epochs = 1
+"#;
+
+fn tacl(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_tacl"))
+        .args(args)
+        .output()
+        .expect("tacl runs")
+}
+
+fn text(o: &std::process::Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+#[test]
+fn eval_runs_protocols_and_refuses_bad_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("tiny.toml");
+    std::fs::write(&cfg, TINY).unwrap();
+    let run = dir.path().join("run");
+    let run_s = run.to_str().unwrap();
+
+    // A run folder without a checkpoint.
+    std::fs::create_dir_all(&run).unwrap();
+    std::fs::copy(&cfg, run.join("config.toml")).unwrap();
+    let o = tacl(&["eval", "--run", run_s, "--protocol", "approach"]);
+    assert!(!o.status.success());
+    assert!(text(&o).contains("no complete checkpoint"), "{}", text(&o));
+    std::fs::remove_dir_all(&run).unwrap();
+
+    let o = tacl(&["train", "--config", cfg.to_str().unwrap(), "--out", run_s]);
+    assert!(o.status.success(), "{}", text(&o));
+
+    let o = tacl(&["eval", "--run", run_s, "--protocol", "stairs"]);
+    assert!(!o.status.success());
+    let t = text(&o);
+    assert!(t.contains("stairs") && t.contains("map-a-climb"), "{t}");
+
+    for (p, needs) in [("map-a-climb", "map-a"), ("hcl-max", "map-hcl")] {
+        let o = tacl(&["eval", "--run", run_s, "--protocol", p]);
+        assert!(!o.status.success());
+        let t = text(&o);
+        assert!(
+            t.contains(p) && t.contains(needs) && t.contains("flat"),
+            "{t}"
+        );
+    }
+
+    // A protocol file with an out-of-range field.
+    let pc = dir.path().join("protocol.toml");
+    std::fs::write(&pc, "random_trials = 0\n").unwrap();
+    let o = tacl(&[
+        "eval",
+        "--run",
+        run_s,
+        "--protocol",
+        "random-feasible",
+        "--protocol-config",
+        pc.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(text(&o).contains("random_trials"), "{}", text(&o));
+
+    // random-feasible on the run's own map, seeded: twice the same result.
+    std::fs::write(&pc, "random_trials = 6\n").unwrap();
+    let json = dir.path().join("rf.json");
+    let args = [
+        "eval",
+        "--run",
+        run_s,
+        "--protocol",
+        "random-feasible",
+        "--protocol-config",
+        pc.to_str().unwrap(),
+        "--envs",
+        "4",
+        "--threads",
+        "1",
+        "--json",
+        json.to_str().unwrap(),
+    ];
+    let o = tacl(&args);
+    assert!(o.status.success(), "{}", text(&o));
+    let a: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    assert_eq!(a["success"]["trials"], 6);
+    assert_eq!(a["iteration"], 2);
+    assert!(tacl(&args).status.success());
+    let b: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    assert_eq!(a["success"], b["success"]);
+    assert_eq!(a["mean_completion"], b["mean_completion"]);
+}

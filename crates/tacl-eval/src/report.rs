@@ -1,0 +1,564 @@
+//! The experiment report: `report.md`, its PNG figures and `summary.json`.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+use tacl_plot::{LineChart, Series, line_chart};
+use tacl_tasks::Trajectory;
+use tacl_terrain::HeightMap;
+use tacl_terrain::preview::{Overlay, render, save_rgb_png};
+
+use crate::error::{EvalError, Result};
+use crate::eval::{EvalReport, GroupRate};
+use crate::experiment::{ExperimentConfig, Layout, RunSpec, read_evals, write_json};
+use crate::protocol::Protocol;
+use crate::wilson::Rate;
+
+/// One method's headline figures (pooled over seeds at each run's last
+/// evaluated checkpoint).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct MethodSummary {
+    /// Success on the headline protocol, pooled over seeds.
+    pub success: f64,
+    /// Lower end of its 95 % Wilson interval.
+    pub ci_low: f64,
+    /// Upper end.
+    pub ci_high: f64,
+    /// Trials pooled.
+    pub trials: u64,
+    /// Environment steps per run.
+    pub env_steps: u64,
+    /// Training wall time summed over the method's runs, s.
+    pub wall_s: f64,
+    /// Seeds.
+    pub seeds: Vec<u64>,
+    /// Success of each seed's run.
+    pub per_seed: Vec<f64>,
+}
+
+/// What `summary.json` holds.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Summary {
+    /// The experiment's title.
+    pub title: String,
+    /// The headline protocol.
+    pub protocol: Protocol,
+    /// By method.
+    pub methods: BTreeMap<String, MethodSummary>,
+}
+
+fn pct(r: &Rate) -> String {
+    format!(
+        "{:.1} % [{:.1}, {:.1}] (n={})",
+        100.0 * r.rate,
+        100.0 * r.ci_low,
+        100.0 * r.ci_high,
+        r.trials
+    )
+}
+
+/// Pools group rates with the same key over seeds.
+fn pool_groups(
+    reports: &[&EvalReport],
+    pick: impl Fn(&EvalReport) -> &Vec<GroupRate>,
+) -> Vec<(GroupRate, Rate)> {
+    let mut acc: BTreeMap<String, (GroupRate, u64, u64)> = BTreeMap::new();
+    for r in reports {
+        for g in pick(r) {
+            let e = acc
+                .entry(g.key.clone())
+                .or_insert_with(|| (g.clone(), 0, 0));
+            e.1 += g.success.successes;
+            e.2 += g.success.trials;
+        }
+    }
+    let mut v: Vec<(GroupRate, Rate)> = acc
+        .into_values()
+        .map(|(g, s, n)| (g, Rate::new(s, n)))
+        .collect();
+    v.sort_by(|a, b| {
+        (a.0.height_m, a.0.direction_deg, a.0.key.clone())
+            .partial_cmp(&(b.0.height_m, b.0.direction_deg, b.0.key.clone()))
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
+    v
+}
+
+fn pooled(reports: &[&EvalReport]) -> Rate {
+    Rate::new(
+        reports.iter().map(|r| r.success.successes).sum(),
+        reports.iter().map(|r| r.success.trials).sum(),
+    )
+}
+
+/// Height range crossed along a segment (max minus min of the map on its
+/// centre line, sampled every cell), m.
+pub fn crossed_height_m(map: &HeightMap, a: [f32; 2], b: [f32; 2]) -> f32 {
+    let len = (b[0] - a[0]).hypot(b[1] - a[1]);
+    let n = ((len / map.cell_m()).ceil() as usize).max(1);
+    let (mut lo, mut hi) = (f32::MAX, f32::MIN);
+    for k in 0..=n {
+        let t = k as f32 / n as f32;
+        let h = map.sample_bilinear(a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]));
+        lo = lo.min(h);
+        hi = hi.max(h);
+    }
+    hi - lo
+}
+
+/// One saved curriculum update of a run.
+#[derive(Clone, Debug, Deserialize)]
+pub struct SavedUpdate {
+    /// The log (iteration, accuracy, sampler figures, ...).
+    pub log: serde_json::Value,
+    /// The sampled task set.
+    pub trajectories: Vec<Trajectory>,
+    /// Predicted difficulty per segment.
+    pub difficulties: Vec<Vec<f32>>,
+}
+
+/// The curriculum updates a run saved, in order.
+pub fn read_updates(run_dir: &Path) -> Vec<SavedUpdate> {
+    let mut files: Vec<_> = std::fs::read_dir(run_dir.join("curriculum"))
+        .into_iter()
+        .flatten()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "json"))
+        .collect();
+    files.sort();
+    files
+        .iter()
+        .filter_map(|p| std::fs::read_to_string(p).ok())
+        .filter_map(|t| serde_json::from_str(&t).ok())
+        .collect()
+}
+
+/// Draws a task set over the map, each segment coloured by its predicted
+/// difficulty (turbo: blue easy, red hard).
+pub fn draw_sampled(map: &HeightMap, u: &SavedUpdate, path: &Path) -> Result<()> {
+    let mut ov = Overlay::default();
+    for (t, d) in u.trajectories.iter().zip(&u.difficulties) {
+        for (w, di) in t.waypoints_m.windows(2).zip(d) {
+            let c = colorous::TURBO.eval_continuous(f64::from(di.clamp(0.0, 1.0)));
+            ov.paths.push((vec![w[0], w[1]], [c.r, c.g, c.b]));
+        }
+    }
+    let img = render(map, &ov, 1400);
+    save_rgb_png(&img, path)?;
+    Ok(())
+}
+
+fn chart(
+    path: &Path,
+    title: &str,
+    x: &str,
+    y: &str,
+    series: Vec<Series>,
+    unit_y: bool,
+) -> Result<()> {
+    line_chart(
+        &LineChart {
+            title: title.into(),
+            x_label: x.into(),
+            y_label: y.into(),
+            y_range: unit_y.then_some((0.0, 1.0)),
+            h_lines: vec![],
+            series,
+        },
+        path,
+        900,
+        540,
+    )?;
+    Ok(())
+}
+
+/// Picks at most `k` evenly spread items, the last always included.
+fn spread<T: Clone>(v: &[T], k: usize) -> Vec<T> {
+    if v.len() <= k {
+        return v.to_vec();
+    }
+    (0..k)
+        .map(|i| v[(i * (v.len() - 1)) / (k - 1).max(1)].clone())
+        .collect()
+}
+
+/// Writes `report.md`, the figures and `summary.json`.
+pub fn write(cfg: &ExperimentConfig, layout: &Layout, runs: &[RunSpec]) -> Result<Summary> {
+    let fig = layout.figures();
+    std::fs::create_dir_all(&fig).map_err(|e| EvalError::io(&fig, e))?;
+    let mut md = String::new();
+    let _ = writeln!(md, "# {}\n", cfg.title);
+    let _ = writeln!(
+        md,
+        "Methods {} x seeds {:?}, {} environment steps each, checkpoints evaluated every {} iterations. \
+         Every success is trajectory-level (every waypoint reached), with its 95 % Wilson interval; \
+         rates pool the seeds' trials.\n",
+        cfg.methods.join(", "),
+        cfg.seeds,
+        cfg.env_steps,
+        cfg.eval_every_iterations
+    );
+    let methods: Vec<&str> = cfg.methods.iter().map(String::as_str).collect();
+    let runs_of = |m: &str| {
+        let m = m.to_string();
+        runs.iter().filter(move |r| r.method == m)
+    };
+
+    // Headline table and summary.
+    let headline = cfg.headline();
+    let mut summary = Summary {
+        title: cfg.title.clone(),
+        protocol: headline,
+        methods: BTreeMap::new(),
+    };
+    let _ = writeln!(md, "## Results at the end of training\n");
+    let _ = writeln!(
+        md,
+        "| method | protocol | success | env steps | wall time |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|");
+    for m in &methods {
+        for &p in &cfg.protocols {
+            let finals: Vec<EvalReport> = runs_of(m)
+                .filter_map(|r| read_evals(layout, &r.name, p).pop())
+                .collect();
+            if finals.is_empty() {
+                continue;
+            }
+            let refs: Vec<&EvalReport> = finals.iter().collect();
+            let rate = pooled(&refs);
+            let wall: f64 = runs_of(m)
+                .filter_map(|r| {
+                    tacl_train::checkpoint::Checkpoints::new(&layout.run_dir(&r.name))
+                        .latest()
+                        .and_then(|(_, d)| tacl_train::checkpoint::Checkpoints::read_state(&d).ok())
+                })
+                .map(|s| s.wall_s)
+                .sum();
+            let steps = finals.iter().map(|f| f.env_steps).max().unwrap_or(0);
+            let _ = writeln!(
+                md,
+                "| {m} | {p} | {} | {steps} | {:.0} s |",
+                pct(&rate),
+                wall
+            );
+            if p == headline {
+                summary.methods.insert(
+                    m.to_string(),
+                    MethodSummary {
+                        success: rate.rate,
+                        ci_low: rate.ci_low,
+                        ci_high: rate.ci_high,
+                        trials: rate.trials,
+                        env_steps: steps,
+                        wall_s: wall,
+                        seeds: runs_of(m).map(|r| r.seed).collect(),
+                        per_seed: finals.iter().map(|f| f.success.rate).collect(),
+                    },
+                );
+            }
+        }
+    }
+    let ms: Vec<(&String, &MethodSummary)> = summary.methods.iter().collect();
+    for (i, a) in ms.iter().enumerate() {
+        for b in &ms[i + 1..] {
+            let (ra, rb) = (
+                Rate {
+                    rate: a.1.success,
+                    ci_low: a.1.ci_low,
+                    ci_high: a.1.ci_high,
+                    ..Default::default()
+                },
+                Rate {
+                    rate: b.1.success,
+                    ci_low: b.1.ci_low,
+                    ci_high: b.1.ci_high,
+                    ..Default::default()
+                },
+            );
+            let _ = writeln!(
+                md,
+                "\n{} vs {} on {headline}: {:.1} % vs {:.1} %, intervals {}.",
+                a.0,
+                b.0,
+                100.0 * a.1.success,
+                100.0 * b.1.success,
+                if ra.separated_from(&rb) {
+                    "do not overlap"
+                } else {
+                    "overlap (not separated)"
+                }
+            );
+        }
+    }
+
+    // Learning curves of every protocol.
+    let _ = writeln!(md, "\n## Success along training\n");
+    for &p in &cfg.protocols {
+        let mut series = Vec::new();
+        for m in &methods {
+            let mut by_it: BTreeMap<u64, Vec<EvalReport>> = BTreeMap::new();
+            for r in runs_of(m) {
+                for e in read_evals(layout, &r.name, p) {
+                    by_it.entry(e.iteration).or_default().push(e);
+                }
+            }
+            let pts = by_it
+                .values()
+                .map(|v| {
+                    let refs: Vec<&EvalReport> = v.iter().collect();
+                    (v[0].env_steps as f64 / 1e6, pooled(&refs).rate)
+                })
+                .collect();
+            series.push(Series {
+                label: m.to_string(),
+                points: pts,
+            });
+        }
+        let name = format!("learning-{}.png", p.name());
+        chart(
+            &fig.join(&name),
+            &format!("{p}: success along training"),
+            "environment steps (millions)",
+            "success",
+            series,
+            true,
+        )?;
+        let _ = writeln!(md, "![{p}](figures/{name})\n");
+    }
+
+    // Per-height, per-family and per-direction figures.
+    for &p in &cfg.protocols {
+        for m in &methods {
+            let mut by_it: BTreeMap<u64, Vec<EvalReport>> = BTreeMap::new();
+            for r in runs_of(m) {
+                for e in read_evals(layout, &r.name, p) {
+                    by_it.entry(e.iteration).or_default().push(e);
+                }
+            }
+            let its: Vec<u64> = by_it.keys().copied().collect();
+            let shown = spread(&its, 5);
+            match p {
+                Protocol::MapAClimb | Protocol::Approach => {
+                    let series = shown
+                        .iter()
+                        .map(|it| {
+                            let refs: Vec<&EvalReport> = by_it[it].iter().collect();
+                            Series {
+                                label: format!("iteration {it}"),
+                                points: pool_groups(&refs, |r| &r.by_height)
+                                    .into_iter()
+                                    .map(|(g, r)| (f64::from(g.height_m.unwrap_or(0.0)), r.rate))
+                                    .collect(),
+                            }
+                        })
+                        .collect();
+                    let name = format!("by-height-{}-{m}.png", p.name());
+                    chart(
+                        &fig.join(&name),
+                        &format!("{m}, {p}: success against platform height"),
+                        "platform height (m)",
+                        "success",
+                        series,
+                        true,
+                    )?;
+                    let _ = writeln!(md, "![{m} {p} by height](figures/{name})\n");
+                }
+                Protocol::HclMax => {
+                    let mut fam: BTreeMap<String, Vec<(f64, f64)>> = BTreeMap::new();
+                    for (it, v) in &by_it {
+                        let refs: Vec<&EvalReport> = v.iter().collect();
+                        let _ = it;
+                        for (g, r) in pool_groups(&refs, |r| &r.groups) {
+                            fam.entry(g.key)
+                                .or_default()
+                                .push((v[0].env_steps as f64 / 1e6, r.rate));
+                        }
+                    }
+                    let series = fam
+                        .into_iter()
+                        .map(|(k, pts)| Series {
+                            label: k,
+                            points: pts,
+                        })
+                        .collect();
+                    let name = format!("families-{m}.png");
+                    chart(
+                        &fig.join(&name),
+                        &format!("{m}, hcl-max: success per family"),
+                        "environment steps (millions)",
+                        "success",
+                        series,
+                        true,
+                    )?;
+                    let _ = writeln!(md, "![{m} families](figures/{name})\n");
+                }
+                Protocol::RandomFeasible => {}
+            }
+            if p == Protocol::Approach
+                && let Some(last) = its.last()
+            {
+                let refs: Vec<&EvalReport> = by_it[last].iter().collect();
+                let mut by_h: BTreeMap<i64, Vec<(f64, f64)>> = BTreeMap::new();
+                for (g, r) in pool_groups(&refs, |r| &r.groups) {
+                    let h = (g.height_m.unwrap_or(0.0) * 1000.0).round() as i64;
+                    by_h.entry(h)
+                        .or_default()
+                        .push((f64::from(g.direction_deg.unwrap_or(0.0)), r.rate));
+                }
+                let series = by_h
+                    .into_iter()
+                    .map(|(h, pts)| Series {
+                        label: format!("{:.2} m", h as f64 / 1000.0),
+                        points: pts,
+                    })
+                    .collect();
+                let name = format!("directions-{m}.png");
+                chart(
+                    &fig.join(&name),
+                    &format!("{m}, approach: success by direction (iteration {last})"),
+                    "approach direction (deg)",
+                    "success",
+                    series,
+                    true,
+                )?;
+                let _ = writeln!(md, "![{m} directions](figures/{name})\n");
+            }
+        }
+    }
+
+    // The curriculum: sampled task sets over the map and where they go.
+    let tacl_runs: Vec<&RunSpec> = runs
+        .iter()
+        .filter(|r| r.method.starts_with("tacl"))
+        .collect();
+    if !tacl_runs.is_empty() {
+        let _ = writeln!(md, "## What the curriculum sampled\n");
+        let _ = writeln!(
+            md,
+            "Sampled task sets over the height map, each segment coloured by the evaluator's predicted \
+             failure probability (blue 0, red 1), at the first, middle and last curriculum update; \
+             and the mean height range the sampled segments cross, update by update.\n"
+        );
+        let mut height_series = Vec::new();
+        let mut diff_series = Vec::new();
+        for r in &tacl_runs {
+            let dir = layout.run_dir(&r.name);
+            let updates = read_updates(&dir);
+            if updates.is_empty() {
+                let _ = writeln!(md, "{}: no curriculum update yet.\n", r.name);
+                continue;
+            }
+            let terrain = tacl_train::runner::load_terrain(&r.config)?;
+            let idx: Vec<usize> = spread(&(0..updates.len()).collect::<Vec<_>>(), 3);
+            let mut row = String::new();
+            for i in idx {
+                let u = &updates[i];
+                let it = u.log["iteration"].as_u64().unwrap_or(0);
+                let name = format!("sampled-{}-iteration{it:06}.png", r.name);
+                draw_sampled(&terrain.map, u, &fig.join(&name))?;
+                let _ = write!(row, "![{} at iteration {it}](figures/{name}) ", r.name);
+            }
+            let _ = writeln!(md, "{}: {row}\n", r.name);
+            let mut hp = Vec::new();
+            let mut dp = Vec::new();
+            for u in &updates {
+                let it = u.log["iteration"].as_u64().unwrap_or(0) as f64;
+                let segs: Vec<f32> = u
+                    .trajectories
+                    .iter()
+                    .flat_map(|t| {
+                        t.waypoints_m
+                            .windows(2)
+                            .map(|w| crossed_height_m(&terrain.map, w[0], w[1]))
+                    })
+                    .collect();
+                hp.push((
+                    it,
+                    segs.iter().map(|&h| f64::from(h)).sum::<f64>() / segs.len().max(1) as f64,
+                ));
+                dp.push((
+                    it,
+                    u.log["mean_predicted_difficulty"]
+                        .as_f64()
+                        .unwrap_or(f64::NAN),
+                ));
+            }
+            height_series.push(Series {
+                label: r.name.clone(),
+                points: hp,
+            });
+            diff_series.push(Series {
+                label: r.name.clone(),
+                points: dp,
+            });
+        }
+        if !height_series.is_empty() {
+            chart(
+                &fig.join("curriculum-height.png"),
+                "height range crossed by the sampled segments",
+                "iteration",
+                "mean height range (m)",
+                height_series,
+                false,
+            )?;
+            chart(
+                &fig.join("curriculum-difficulty.png"),
+                "predicted difficulty of the sampled segments",
+                "iteration",
+                "mean predicted failure probability",
+                diff_series,
+                true,
+            )?;
+            let _ = writeln!(
+                md,
+                "![height](figures/curriculum-height.png)\n\n![difficulty](figures/curriculum-difficulty.png)\n"
+            );
+        }
+    }
+
+    // The ablation table.
+    if cfg.protocols.contains(&Protocol::RandomFeasible) {
+        let _ = writeln!(md, "## Ablation (random feasible trajectories)\n");
+        let _ = writeln!(
+            md,
+            "| method | evaluator accuracy | sampler energy | success |"
+        );
+        let _ = writeln!(md, "|---|---|---|---|");
+        for m in &methods {
+            let finals: Vec<EvalReport> = runs_of(m)
+                .filter_map(|r| read_evals(layout, &r.name, Protocol::RandomFeasible).pop())
+                .collect();
+            if finals.is_empty() {
+                continue;
+            }
+            let mean = |f: &dyn Fn(&EvalReport) -> Option<f64>| {
+                let v: Vec<f64> = finals.iter().filter_map(f).collect();
+                if v.is_empty() {
+                    "-".to_string()
+                } else {
+                    format!("{:.3}", v.iter().sum::<f64>() / v.len() as f64)
+                }
+            };
+            let refs: Vec<&EvalReport> = finals.iter().collect();
+            let _ = writeln!(
+                md,
+                "| {m} | {} | {} | {} |",
+                mean(&|r| r.evaluator_accuracy),
+                mean(&|r| r.sampler_energy),
+                pct(&pooled(&refs))
+            );
+        }
+        let _ = writeln!(md);
+    }
+    let _ = writeln!(
+        md,
+        "Every number above comes from `evals/<run>/<protocol>-<iteration>.json`; runs are in `runs/`."
+    );
+    tacl_train::runner::write_atomic(&layout.root.join("report.md"), &md)?;
+    write_json(&layout.root.join("summary.json"), &summary)?;
+    Ok(summary)
+}

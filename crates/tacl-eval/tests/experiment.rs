@@ -1,0 +1,201 @@
+//! A tiny experiment end to end (seconds): every method trains, every
+//! protocol evaluates, the report names every figure and every figure file
+//! exists; running again redoes nothing.
+
+use std::path::Path;
+
+use tacl_eval::experiment::{self, ExperimentConfig};
+
+/// libtorch's seed and thread count are process-wide: two experiments
+/// training at once in one test process would disturb each other's draws.
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn policy() -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../assets/policies/go2-flat-cpu.safetensors")
+        .display()
+        .to_string()
+}
+
+/// The CPU profile's network shape (the committed walking policy's), tiny
+/// loop sizes.
+fn train_table(map: &str) -> String {
+    format!(
+        r#"
+[train.runner]
+init_policy = "{policy}"
+num_envs = 16
+num_threads = 1
+steps_per_env = 48
+progress = false
+[train.env.episode]
+episode_length_s = 8.0
+[train.policy]
+actor_hidden = [256, 128, 64]
+critic_hidden = [256, 128, 64]
+[train.ppo]
+estimator = false
+mini_batches = 2
+learning_epochs = 1
+[train.curriculum]
+update_every_iterations = 2
+min_update_gap_iterations = 1
+min_labels_per_class = 1
+eval_fraction = 0.5
+queue_size = 256
+[train.curriculum.model]
+epochs = 1
+[train.curriculum.sampler]
+chains = 16
+iterations = 3
+{map}
+"#,
+        policy = policy()
+    )
+}
+
+fn figures_of(report: &str) -> Vec<String> {
+    report
+        .split("](figures/")
+        .skip(1)
+        .map(|s| s.split(')').next().unwrap().to_string())
+        .collect()
+}
+
+#[test]
+fn tiny_map_a_experiment_writes_a_complete_report() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let text = format!(
+        r#"
+title = "tiny"
+methods = ["tacl", "randst", "tacl-nocvae"]
+seeds = [1]
+env_steps = 4608
+eval_every_iterations = 3
+protocols = ["map-a-climb", "approach", "random-feasible"]
+eval_envs = 16
+[protocol]
+climb_trials_per_platform = 2
+approach_heights_m = [0.1, 0.3]
+approach_directions = 4
+approach_trials = 1
+random_trials = 8
+{}"#,
+        train_table(
+            r#"[train.map]
+preset = "map-a"
+[train.map.map_a]
+length_m = 10.0
+width_m = 8.0
+obstacles = 4
+bands = 2
+margin_m = 1.0"#
+        )
+    );
+    let cfg = ExperimentConfig::parse(&text, dir.path()).unwrap();
+    let out = dir.path().join("exp");
+    let s = experiment::run(&cfg, &out, false).unwrap();
+    assert_eq!(s.methods.len(), 3);
+    for m in s.methods.values() {
+        assert!(m.trials > 0 && (0.0..=1.0).contains(&m.success));
+        assert!(m.ci_low <= m.success && m.success <= m.ci_high);
+        assert_eq!(m.env_steps, 4608);
+    }
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    let figs = figures_of(&report);
+    for want in [
+        "learning-map-a-climb.png",
+        "learning-approach.png",
+        "learning-random-feasible.png",
+        "by-height-map-a-climb-tacl.png",
+        "by-height-map-a-climb-randst.png",
+        "by-height-approach-tacl-nocvae.png",
+        "directions-randst.png",
+        "curriculum-height.png",
+        "curriculum-difficulty.png",
+    ] {
+        assert!(
+            figs.iter().any(|f| f == want),
+            "{want} not in the report: {figs:?}"
+        );
+    }
+    assert!(
+        figs.iter().any(|f| f.starts_with("sampled-tacl-seed1-")),
+        "no sampled task set of the TACL run: {figs:?}"
+    );
+    for f in &figs {
+        let p = out.join("figures").join(f);
+        let img = image::open(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+        assert!(img.width() > 100 && img.height() > 100);
+    }
+    assert!(report.contains("| tacl-nocvae |"), "{report}");
+    assert!(out.join("summary.json").is_file());
+    // Checkpoints at 3 and 6 iterations, each evaluated with every protocol.
+    let evals = out.join("evals/tacl-seed1");
+    assert_eq!(std::fs::read_dir(&evals).unwrap().count(), 6);
+
+    // Running again redoes nothing: the evaluation files keep their bytes and times.
+    let stamp = |p: &Path| std::fs::metadata(p).unwrap().modified().unwrap();
+    let f = evals.join("map-a-climb-00000006.json");
+    let (before, bytes) = (stamp(&f), std::fs::read(&f).unwrap());
+    experiment::run(&cfg, &out, false).unwrap();
+    assert_eq!(stamp(&f), before);
+    assert_eq!(std::fs::read(&f).unwrap(), bytes);
+}
+
+#[test]
+fn tiny_map_hcl_experiment_reports_families() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let text = format!(
+        r#"
+methods = ["hcl"]
+seeds = [1]
+env_steps = 1536
+eval_every_iterations = 2
+protocols = ["hcl-max"]
+eval_envs = 16
+[protocol]
+hcl_rollouts = 2
+{}"#,
+        train_table(
+            r#"[train.map]
+preset = "map-hcl"
+[train.map.map_hcl]
+levels = 2
+instances = 1
+border_m = 1.0"#
+        )
+    );
+    let cfg = ExperimentConfig::parse(&text, dir.path()).unwrap();
+    let out = dir.path().join("exp");
+    let s = experiment::run(&cfg, &out, false).unwrap();
+    assert_eq!(s.methods["hcl"].trials, 4 * 2);
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(
+        figures_of(&report).iter().any(|f| f == "families-hcl.png"),
+        "{report}"
+    );
+    assert!(out.join("figures/families-hcl.png").is_file());
+}
+
+#[test]
+fn bad_experiment_files_name_the_field() {
+    let d = Path::new(".");
+    let e = ExperimentConfig::parse("methods = [\"tacl\", \"curriculum\"]", d).unwrap_err();
+    assert!(
+        e.to_string().contains("methods") && e.to_string().contains("randst"),
+        "{e}"
+    );
+    let e = ExperimentConfig::parse("protocols = [\"hcl-min\"]", d).unwrap_err();
+    assert!(e.to_string().contains("hcl-min"), "{e}");
+    let e = ExperimentConfig::parse("env_steps = 0", d).unwrap_err();
+    assert!(e.to_string().contains("env_steps"), "{e}");
+    let e = ExperimentConfig::parse("headline = \"approach\"", d).unwrap_err();
+    assert!(e.to_string().contains("headline"), "{e}");
+    let e = ExperimentConfig::parse("[train.runner]\nnum_envs = 0", d).unwrap_err();
+    assert!(e.to_string().contains("num_envs"), "{e}");
+    let e = ExperimentConfig::parse("colour = 1", d).unwrap_err();
+    assert!(e.to_string().contains("colour"), "{e}");
+}
