@@ -43,8 +43,9 @@ pub struct ExperimentConfig {
     /// experiment file); `[train]` then overrides its fields.
     pub base_config: Option<PathBuf>,
     /// Training configuration (the base for every run; `seed`,
-    /// `tasks.source`, `runner.max_env_steps` and `runner.save_interval` are
-    /// set per run).
+    /// `tasks.source`, `runner.max_env_steps`, `runner.max_iterations` (the
+    /// budget's iterations), `runner.save_interval` and
+    /// `runner.keep_checkpoints` (all kept) are set per run).
     pub train: toml::Table,
 }
 
@@ -218,12 +219,20 @@ impl ExperimentConfig {
                 t.insert("seed".into(), toml::Value::Integer(seed as i64));
                 let mut tasks = toml::Table::new();
                 tasks.insert("source".into(), toml::Value::String(m.clone()));
+                // The iterations the budget takes (the progress bar's length).
+                let per_it = {
+                    let c: TrainConfig = toml::Value::Table(t.clone())
+                        .try_into()
+                        .map_err(|e: toml::de::Error| EvalError::config("train", e.message()))?;
+                    (c.runner.num_envs * c.runner.steps_per_env).max(1) as u64
+                };
+                let iterations = self.env_steps.div_ceil(per_it).clamp(1, 1_000_000_000);
                 let mut runner = toml::Table::new();
                 for (k, v) in [
                     ("max_env_steps", self.env_steps as i64),
                     ("save_interval", self.eval_every_iterations as i64),
                     ("keep_checkpoints", 0),
-                    ("max_iterations", 1_000_000_000),
+                    ("max_iterations", iterations as i64),
                 ] {
                     runner.insert(k.into(), toml::Value::Integer(v));
                 }
