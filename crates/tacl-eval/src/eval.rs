@@ -187,12 +187,16 @@ fn group_rate(
         height_m,
         direction_deg,
         success: Rate::of(o.iter().map(|x| x.success)),
-        mean_completion: o
-            .iter()
-            .map(|x| x.goals_reached as f64 / x.num_goals.max(1) as f64)
-            .sum::<f64>()
-            / o.len().max(1) as f64,
+        mean_completion: mean_completion(o.iter().copied()),
     }
+}
+
+/// Mean fraction of waypoints reached.
+fn mean_completion<'a>(o: impl ExactSizeIterator<Item = &'a TrialOutcome>) -> f64 {
+    let n = o.len().max(1) as f64;
+    o.map(|x| x.goals_reached as f64 / x.num_goals.max(1) as f64)
+        .sum::<f64>()
+        / n
 }
 
 /// Groups outcomes by `key` (sorted by key order of first appearance).
@@ -409,11 +413,7 @@ pub fn evaluate(
         env_steps: state.env_steps,
         method,
         success: Rate::of(outcomes.iter().map(|o| o.success)),
-        mean_completion: outcomes
-            .iter()
-            .map(|o| o.goals_reached as f64 / o.num_goals.max(1) as f64)
-            .sum::<f64>()
-            / n,
+        mean_completion: mean_completion(outcomes.iter()),
         fall_rate: outcomes.iter().filter(|o| o.fell).count() as f64 / n,
         groups,
         by_height,
