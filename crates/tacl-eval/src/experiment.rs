@@ -98,7 +98,8 @@ impl ExperimentConfig {
     /// Reads and checks an experiment file.
     pub fn load(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path).map_err(|e| EvalError::io(path, e))?;
-        Self::parse(&text, path.parent().unwrap_or(Path::new("."))).map_err(|e| match e {
+        let base = tacl_train::config::absolute_dir(path.parent());
+        Self::parse(&text, &base).map_err(|e| match e {
             EvalError::Config { field, reason } => EvalError::Config {
                 field: format!("{}: {field}", path.display()),
                 reason,
@@ -124,11 +125,13 @@ impl ExperimentConfig {
             *b = base_dir.join(&*b);
         }
         // Paths inside [train] are relative to the experiment file too.
-        if let Some(toml::Value::Table(runner)) = cfg.train.get_mut("runner")
-            && let Some(toml::Value::String(p)) = runner.get_mut("init_policy")
-            && Path::new(p.as_str()).is_relative()
-        {
-            *p = base_dir.join(p.as_str()).display().to_string();
+        for (table, key) in [("runner", "init_policy"), ("map", "dir"), ("tasks", "file")] {
+            if let Some(toml::Value::Table(t)) = cfg.train.get_mut(table)
+                && let Some(toml::Value::String(p)) = t.get_mut(key)
+                && Path::new(p.as_str()).is_relative()
+            {
+                *p = base_dir.join(p.as_str()).display().to_string();
+            }
         }
         cfg.validate()?;
         Ok(cfg)
@@ -202,7 +205,8 @@ impl ExperimentConfig {
         self.headline.unwrap_or(self.protocols[0])
     }
 
-    /// The runs, in method then seed order.
+    /// The runs, in seed then method order: a study cut short still compares
+    /// every method on its first seeds.
     pub fn runs(&self) -> Result<Vec<RunSpec>> {
         let mut base = match &self.base_config {
             Some(p) => {
@@ -213,8 +217,8 @@ impl ExperimentConfig {
         };
         merge(&mut base, &self.train);
         let mut out = Vec::new();
-        for m in &self.methods {
-            for &seed in &self.seeds {
+        for &seed in &self.seeds {
+            for m in &self.methods {
                 let mut t = base.clone();
                 t.insert("seed".into(), toml::Value::Integer(seed as i64));
                 let mut tasks = toml::Table::new();

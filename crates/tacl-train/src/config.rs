@@ -202,7 +202,9 @@ impl TrainConfig {
                 .unwrap_or_default(),
             reason: e.message().to_string(),
         })?;
-        let base = path.parent().unwrap_or(Path::new("."));
+        // Absolute, so that the effective configuration saved in a run folder
+        // still names the same files when it is read back from there.
+        let base = absolute_dir(path.parent());
         let resolve = |p: &mut Option<PathBuf>| {
             if let Some(q) = p
                 && q.is_relative()
@@ -365,4 +367,14 @@ impl TrainConfig {
         env.episode.init_at_random_episode_length = self.runner.init_at_random_episode_length;
         env
     }
+}
+
+/// `dir` as an absolute path (`.` for none or an empty one), for resolving the
+/// relative paths of a configuration file.
+pub fn absolute_dir(dir: Option<&Path>) -> PathBuf {
+    let dir = match dir {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    std::path::absolute(dir).unwrap_or_else(|_| dir.to_path_buf())
 }
