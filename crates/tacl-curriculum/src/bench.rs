@@ -14,7 +14,10 @@ use tacl_learn::tch::Device;
 use tacl_tasks::{HardEnergy, RandomFeasibleSampler, SamplerConfig, Trajectory};
 
 use crate::Result;
-use crate::models::{CvaeEvaluator, DifficultyModel, ModelConfig, NoCvaeEvaluator};
+use crate::models::{
+    CvaeEvaluator, DifficultyModel, ModelConfig, NoCvaeEvaluator, prior_logit_shift,
+    shift_probabilities,
+};
 use crate::queues::BalancedQueues;
 use crate::sampler::{self, McmcConfig, Sampled};
 use crate::synthetic::CapabilityModel;
@@ -38,6 +41,8 @@ pub struct BenchConfig {
     pub sampler: McmcConfig,
     /// Seed.
     pub seed: u64,
+    /// Correct the evaluators to the labels' failure rate (as the loop does).
+    pub prior_correction: bool,
 }
 
 impl Default for BenchConfig {
@@ -51,6 +56,7 @@ impl Default for BenchConfig {
             model: ModelConfig::default(),
             sampler: McmcConfig::default(),
             seed: 1,
+            prior_correction: true,
         }
     }
 }
@@ -87,16 +93,27 @@ pub struct CurriculumBench {
     pub sampler_seconds: f64,
     /// Sampler acceptance rate.
     pub acceptance: f64,
+    /// Mean target d_tar of the chains.
+    pub mean_target: f64,
+    /// Mean predicted (prior-corrected) difficulty of the sampled segments:
+    /// how close the sampler came to its targets.
+    pub sampled_mean_predicted_difficulty: f64,
+    /// Mean true failure probability of the sampled segments.
+    pub sampled_mean_true_failure: f64,
+    /// Failure rate of the training labels (the prior of the correction).
+    pub label_failure_rate: f64,
     /// Held-out segments.
     pub test_segments: usize,
 }
 
-/// Scores segments with a boxed model.
-struct ModelScorer<'a>(&'a dyn DifficultyModel);
+/// Scores segments with a boxed model, prior-corrected as the loop does.
+struct ModelScorer<'a>(&'a dyn DifficultyModel, f32);
 
 impl sampler::SegmentScorer for ModelScorer<'_> {
     fn score(&self, batch: &DescriptorBatch) -> Vec<f32> {
-        self.0.predict(batch)
+        let mut p = self.0.predict(batch);
+        shift_probabilities(&mut p, self.1);
+        p
     }
 }
 
@@ -248,6 +265,12 @@ pub fn run(energy: &HardEnergy, cfg: &BenchConfig) -> Result<(CurriculumBench, V
             ..Default::default()
         };
         let train = label(map, &model, &train_t, &mut rng);
+        let failure_rate = train.iter().filter(|x| x.1).count() as f64 / train.len().max(1) as f64;
+        let shift = if cfg.prior_correction {
+            prior_logit_shift(failure_rate)
+        } else {
+            0.0
+        };
         for kind in ["cvae", "nocvae"] {
             // The accuracy figures and timings come from the middle capability;
             // the sweep (crossed heights) reads the CVAE; both methods get a
@@ -273,7 +296,7 @@ pub fn run(energy: &HardEnergy, cfg: &BenchConfig) -> Result<(CurriculumBench, V
             let sampled = sampler::run(
                 energy,
                 &cfg.descriptors,
-                &ModelScorer(m.as_ref()),
+                &ModelScorer(m.as_ref(), shift),
                 &init_t,
                 &cfg.sampler,
                 cfg.seed + ci as u64,
@@ -293,6 +316,29 @@ pub fn run(energy: &HardEnergy, cfg: &BenchConfig) -> Result<(CurriculumBench, V
                         sampled.stats.segment_evals as f64 / sampled.stats.seconds;
                     out.acceptance = sampled.stats.acceptance;
                     out.update_seconds = out.fit_seconds + out.sampler_seconds;
+                    // What the sampler reached against the truth (the gap
+                    // behind a calibration error).
+                    let segs: Vec<SegmentRef> = sampled
+                        .trajectories
+                        .iter()
+                        .flat_map(|t| (0..t.num_segments()).map(move |i| SegmentRef::of(t, i)))
+                        .collect();
+                    let k = segs.len().max(1) as f64;
+                    out.sampled_mean_predicted_difficulty = sampled
+                        .difficulties
+                        .iter()
+                        .flatten()
+                        .map(|&x| x as f64)
+                        .sum::<f64>()
+                        / k;
+                    out.sampled_mean_true_failure = segs
+                        .iter()
+                        .map(|s| model.failure_probability(map, s) as f64)
+                        .sum::<f64>()
+                        / k;
+                    out.mean_target = sampled.targets.iter().map(|&x| x as f64).sum::<f64>()
+                        / sampled.targets.len().max(1) as f64;
+                    out.label_failure_rate = failure_rate;
                     // Calibration: true failure rate of the sampled segments per target bin.
                     let edges = [0.2f32, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8];
                     for w in edges.windows(2) {

@@ -48,15 +48,15 @@ pub struct ModelConfig {
 impl Default for ModelConfig {
     fn default() -> Self {
         Self {
-            hidden: 32,
-            latent: 8,
+            hidden: 128,
+            latent: 16,
             evaluator_hidden: 32,
             lambda_h: 1.0,
             lambda_m: 0.1,
             lambda_kl: 1e-3,
             learning_rate: 1e-3,
             batch_size: 256,
-            epochs: 20,
+            epochs: 40,
         }
     }
 }
@@ -112,6 +112,28 @@ pub struct FitStats {
     pub evaluator_loss: f64,
     /// Training samples.
     pub samples: usize,
+}
+
+/// The shift of the failure logit that turns a model trained on balanced
+/// classes into the failure probability under labels whose failure rate is
+/// `failure_rate` (the label-shift correction: the class-conditional
+/// descriptors are the same, only the prior odds differ). 0 for a rate of 1/2;
+/// the rate is clamped to [0.01, 0.99].
+pub fn prior_logit_shift(failure_rate: f64) -> f32 {
+    let r = failure_rate.clamp(0.01, 0.99);
+    (r / (1.0 - r)).ln() as f32
+}
+
+/// Applies [`prior_logit_shift`]'s `shift` to probabilities in place.
+pub fn shift_probabilities(p: &mut [f32], shift: f32) {
+    if shift == 0.0 {
+        return;
+    }
+    for q in p {
+        let x = q.clamp(1e-6, 1.0 - 1e-6);
+        let logit = (x / (1.0 - x)).ln() + shift;
+        *q = 1.0 / (1.0 + (-logit).exp());
+    }
 }
 
 /// A model of segment failure probability.

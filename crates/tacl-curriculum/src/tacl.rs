@@ -19,7 +19,10 @@ use tacl_descriptors::{DescriptorBatch, DescriptorConfig, SegmentRef, describe};
 use tacl_learn::tch::Device;
 use tacl_tasks::{HardEnergy, RandomFeasibleSampler, SamplerConfig, Trajectory};
 
-use crate::models::{CvaeEvaluator, DifficultyModel, ModelConfig, NoCvaeEvaluator};
+use crate::models::{
+    CvaeEvaluator, DifficultyModel, ModelConfig, NoCvaeEvaluator, prior_logit_shift,
+    shift_probabilities,
+};
 use crate::queues::BalancedQueues;
 use crate::sampler::{self, McmcConfig, SamplerStats, SegmentScorer};
 use crate::{Result, config_err};
@@ -52,6 +55,12 @@ pub struct TaclConfig {
     pub model: ModelConfig,
     /// The sampler.
     pub sampler: McmcConfig,
+    /// Correct the evaluator, trained on balanced queues, to the failure rate
+    /// of the recent evaluation labels before the sampler reads it, so that a
+    /// target d_tar means that failure probability under the current policy
+    /// (the paper reads D_k directly; with balanced classes that overstates
+    /// difficulty whenever the policy fails less than half its segments).
+    pub prior_correction: bool,
 }
 
 impl Default for TaclConfig {
@@ -68,6 +77,7 @@ impl Default for TaclConfig {
             descriptors: DescriptorConfig::default(),
             model: ModelConfig::default(),
             sampler: McmcConfig::default(),
+            prior_correction: true,
         }
     }
 }
@@ -165,6 +175,11 @@ pub struct UpdateLog {
     pub sampler: SamplerStats,
     /// Mean predicted difficulty of the new tasks' segments.
     pub mean_predicted_difficulty: f64,
+    /// Failure rate of the recent evaluation labels (the prior of the
+    /// correction).
+    pub label_failure_rate: f64,
+    /// Logit shift applied to the evaluator (0 without prior correction).
+    pub prior_logit_shift: f32,
     /// Seconds of the whole update.
     pub seconds: f64,
     /// The new task set.
@@ -192,6 +207,9 @@ pub struct TaclState {
     pub fitted: bool,
     /// Recent completions on curriculum tasks.
     pub completions: Vec<f32>,
+    /// Logit shift of the prior correction at the last update.
+    #[serde(default)]
+    pub prior_logit_shift: f32,
 }
 
 /// The loop.
@@ -212,13 +230,17 @@ pub struct Tacl {
     fitted: bool,
     completions: VecDeque<f32>,
     seed: u64,
+    shift: f32,
 }
 
-struct Scorer<'a>(&'a dyn DifficultyModel);
+/// The model as the sampler reads it: prior-corrected.
+struct Scorer<'a>(&'a dyn DifficultyModel, f32);
 
 impl SegmentScorer for Scorer<'_> {
     fn score(&self, b: &DescriptorBatch) -> Vec<f32> {
-        self.0.predict(b)
+        let mut p = self.0.predict(b);
+        shift_probabilities(&mut p, self.1);
+        p
     }
 }
 
@@ -280,6 +302,7 @@ impl Tacl {
             fitted: false,
             completions: VecDeque::new(),
             seed,
+            shift: 0.0,
             cfg,
         })
     }
@@ -434,11 +457,18 @@ impl Tacl {
             let (a, e) = accuracy_of(self.model.as_ref(), hold, self);
             (Some(a), Some(e))
         };
+        let label_failure_rate =
+            self.labels.iter().filter(|x| x.1).count() as f64 / self.labels.len().max(1) as f64;
+        self.shift = if self.cfg.prior_correction {
+            prior_logit_shift(label_failure_rate)
+        } else {
+            0.0
+        };
         let seed = self.rng.random();
         let sampled = sampler::run(
             &self.energy,
             &self.cfg.descriptors,
-            &Scorer(self.model.as_ref()),
+            &Scorer(self.model.as_ref(), self.shift),
             &self.tasks,
             &self.cfg.sampler,
             seed,
@@ -476,6 +506,8 @@ impl Tacl {
             calibration_error,
             sampler: sampled.stats.clone(),
             mean_predicted_difficulty: mean_d,
+            label_failure_rate,
+            prior_logit_shift: self.shift,
             seconds: t0.elapsed().as_secs_f64(),
             trajectories: self.tasks.clone(),
             difficulties: sampled.difficulties,
@@ -492,6 +524,7 @@ impl Tacl {
             updates: self.updates,
             fitted: self.fitted,
             completions: self.completions.iter().copied().collect(),
+            prior_logit_shift: self.shift,
         }
     }
 
@@ -508,6 +541,7 @@ impl Tacl {
         self.updates = s.updates;
         self.fitted = s.fitted;
         self.completions = s.completions.into_iter().collect();
+        self.shift = s.prior_logit_shift;
     }
 
     /// Writes the model's weights.
@@ -521,9 +555,12 @@ impl Tacl {
     }
 
     /// Predicted failure probability of each of `segments` under the current
-    /// model (evaluation of a checkpoint's evaluator on new labels).
+    /// model, prior-corrected as the sampler reads it (evaluation of a
+    /// checkpoint's evaluator on new labels).
     pub fn predict_segments(&self, segments: &[SegmentRef]) -> Vec<f32> {
-        self.model.predict(&self.describe(segments))
+        let mut p = self.model.predict(&self.describe(segments));
+        shift_probabilities(&mut p, self.shift);
+        p
     }
 
     /// Whether a model has been fitted yet.

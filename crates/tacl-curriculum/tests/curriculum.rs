@@ -14,6 +14,27 @@ use tacl_tasks::{FeasibilityConfig, HardEnergy, RandomFeasibleSampler, SamplerCo
 use tacl_terrain::{HeightMap, TerrainLayers, TraversabilityConfig};
 
 #[test]
+fn the_prior_correction_maps_balanced_odds_to_the_label_rate() {
+    use tacl_curriculum::models::{prior_logit_shift, shift_probabilities};
+    // A balanced-prior 1/2 becomes the label failure rate itself; a rate of
+    // 1/2 changes nothing.
+    assert_eq!(prior_logit_shift(0.5), 0.0);
+    for rate in [0.05, 0.2, 0.8] {
+        let mut p = [0.5f32];
+        shift_probabilities(&mut p, prior_logit_shift(rate));
+        assert!((p[0] as f64 - rate).abs() < 1e-5, "{rate}: {}", p[0]);
+    }
+    // Odds scale by rate / (1 - rate): p = 0.9 (odds 9) at rate 0.1 (odds
+    // 1/9) gives odds 1, p = 0.5; order is kept.
+    let mut p = [0.2f32, 0.9, 0.99];
+    shift_probabilities(&mut p, prior_logit_shift(0.1));
+    assert!((p[1] - 0.5).abs() < 1e-5, "{p:?}");
+    assert!(p[0] < p[1] && p[1] < p[2]);
+    // Extreme rates are clamped to [0.01, 0.99], not infinite.
+    assert!(prior_logit_shift(0.0).is_finite() && prior_logit_shift(1.0).is_finite());
+}
+
+#[test]
 fn the_mh_rule() {
     // Lower or equal energy: always, whatever u.
     for u in [0.0, 0.5, 0.999_999] {

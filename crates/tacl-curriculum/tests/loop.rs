@@ -26,12 +26,13 @@ fn an_update_refits_and_samples_feasible_tasks_and_the_state_round_trips() {
     let mut cfg = TaclConfig {
         update_every_iterations: 10,
         min_update_gap_iterations: 5,
-        min_labels_per_class: 32,
+        min_labels_per_class: 128,
+        holdout_fraction: 0.25,
         ..Default::default()
     };
     cfg.sampler.chains = 64;
     cfg.sampler.iterations = 30;
-    cfg.model.epochs = 5;
+    cfg.model.epochs = 40;
     let mut t = Tacl::new(
         cfg.clone(),
         energy.clone(),
@@ -47,7 +48,7 @@ fn an_update_refits_and_samples_feasible_tasks_and_the_state_round_trips() {
     // Too early, and too few labels: nothing happens.
     assert!(t.maybe_update(3).unwrap().is_none());
     let mut episodes = 0;
-    while t.label_counts().0.min(t.label_counts().1) < 32 {
+    while t.label_counts().0.min(t.label_counts().1) < 128 {
         let env = episodes % 8;
         let tr = t.next_task(env).unwrap();
         let mut reached = 0;
@@ -76,6 +77,11 @@ fn an_update_refits_and_samples_feasible_tasks_and_the_state_round_trips() {
         "{log:?}"
     );
     assert_eq!(t.tasks(), &log.trajectories[..]);
+    // The sampler read the evaluator corrected to the labels' failure rate.
+    assert!((0.0..0.5).contains(&log.label_failure_rate), "{log:?}");
+    let expected = tacl_curriculum::models::prior_logit_shift(log.label_failure_rate);
+    assert!((log.prior_logit_shift - expected).abs() < 1e-6, "{log:?}");
+    assert!(log.prior_logit_shift < 0.0);
     // Curriculum environments now draw from the new set.
     let tr = t.next_task(7).unwrap();
     assert!(
@@ -94,4 +100,9 @@ fn an_update_refits_and_samples_feasible_tasks_and_the_state_round_trips() {
     u.load_model(&w).unwrap();
     assert_eq!(u.tasks(), t.tasks());
     assert_eq!(u.label_counts(), t.label_counts());
+    assert_eq!(u.state().prior_logit_shift, state.prior_logit_shift);
+    let probe: Vec<SegmentRef> = (0..t.tasks()[0].num_segments())
+        .map(|i| SegmentRef::of(&t.tasks()[0], i))
+        .collect();
+    assert_eq!(u.predict_segments(&probe), t.predict_segments(&probe));
 }

@@ -48,6 +48,11 @@ struct CurriculumArgs {
     /// Seed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// Curriculum settings to benchmark instead of the defaults: a TOML file
+    /// shaped like a training configuration's `[curriculum]` table (its
+    /// `descriptors`, `model`, `sampler` and `prior_correction` are read).
+    #[arg(long)]
+    config: Option<PathBuf>,
 }
 
 fn run_curriculum(a: &CurriculumArgs) -> Result<()> {
@@ -65,10 +70,22 @@ fn run_curriculum(a: &CurriculumArgs) -> Result<()> {
         layers.traversable.clone(),
         FeasibilityConfig::default(),
     )?;
-    let cfg = BenchConfig {
+    let mut cfg = BenchConfig {
         seed: a.seed,
         ..Default::default()
     };
+    if let Some(p) = &a.config {
+        let text =
+            std::fs::read_to_string(p).with_context(|| format!("{}: cannot read", p.display()))?;
+        let c: tacl_curriculum::tacl::TaclConfig =
+            toml::from_str(&text).with_context(|| format!("{}: invalid", p.display()))?;
+        c.validate()
+            .with_context(|| format!("{}: invalid", p.display()))?;
+        cfg.descriptors = c.descriptors;
+        cfg.model = c.model;
+        cfg.sampler = c.sampler;
+        cfg.prior_correction = c.prior_correction;
+    }
     eprintln!(
         "bench curriculum: known-answer capability model on map-a, {} threads ...",
         a.threads
@@ -79,6 +96,13 @@ fn run_curriculum(a: &CurriculumArgs) -> Result<()> {
         r.evaluator_accuracy, r.bayes_accuracy, r.evaluator_accuracy_nocvae, r.test_segments
     );
     println!("calibration error           {:.4}", r.calibration_error);
+    println!(
+        "sampled segments            mean target {:.3}, predicted {:.3}, true failure {:.3} (label failure rate {:.3})",
+        r.mean_target,
+        r.sampled_mean_predicted_difficulty,
+        r.sampled_mean_true_failure,
+        r.label_failure_rate
+    );
     for (t, p, k) in &r.calibration_bins {
         println!("  target {t:.3}: true failure rate {p:.3} ({k} segments)");
     }
