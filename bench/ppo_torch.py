@@ -3,7 +3,7 @@
 Same networks as tacl-learn (Extreme Parkour teacher sizes), same update:
 5 epochs x 4 minibatches over one permutation, clipped surrogate and value
 loss, entropy 0.01, KL-adaptive learning rate, gradient-norm clip 1.0, Adam.
-One untimed warm-up update, then one timed. Prints JSON on stdout.
+One untimed warm-up update, then the median of --repeats timed ones. Prints JSON on stdout.
 
     python bench/ppo_torch.py --envs 4096 --steps 24 --threads 2
 """
@@ -104,6 +104,7 @@ def main():
     ap.add_argument("--steps", type=int, default=24)
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--repeats", type=int, default=3)
     a = ap.parse_args()
     torch.set_num_threads(a.threads)
     torch.manual_seed(a.seed)
@@ -121,9 +122,12 @@ def main():
     adv = returns - v
     batch = (obs, actions, lp, v, returns, adv, mean, sigma)
     lr = update(ac, opt, 2e-4, batch)
-    t = time.perf_counter()
-    update(ac, opt, lr, batch)
-    s = time.perf_counter() - t
+    times = []
+    for _ in range(max(1, a.repeats)):
+        t = time.perf_counter()
+        lr = update(ac, opt, lr, batch)
+        times.append(time.perf_counter() - t)
+    s = sorted(times)[len(times) // 2]
     print(json.dumps({"batch": n, "seconds": s, "samples_per_s": n * 5 / s, "threads": a.threads, "torch": torch.__version__}))
 
 

@@ -37,7 +37,29 @@ enum Command {
     Bench(commands::bench::BenchArgs),
 }
 
+/// libtorch's OpenMP threads spin after every parallel region by default,
+/// taking the cores from the rayon threads that simulate, describe and sample
+/// between two tensor operations (measured in docs/BENCHMARKS.md). GNU OpenMP
+/// reads its settings once, when the library loads, so the program starts
+/// itself again with passive waiting unless the user chose a policy.
+fn passive_openmp() {
+    use std::os::unix::process::CommandExt;
+    if std::env::var_os("OMP_WAIT_POLICY").is_some() {
+        return;
+    }
+    let Ok(exe) = std::env::current_exe() else {
+        return;
+    };
+    let err = std::process::Command::new(exe)
+        .args(std::env::args_os().skip(1))
+        .env("OMP_WAIT_POLICY", "PASSIVE")
+        .exec();
+    // Only reached when the exec failed: run as we are.
+    eprintln!("warning: could not restart with OMP_WAIT_POLICY=PASSIVE: {err}");
+}
+
 fn main() -> std::process::ExitCode {
+    passive_openmp();
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Map(a) => commands::map::run(a),

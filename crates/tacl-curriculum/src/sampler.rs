@@ -2,13 +2,14 @@
 //! target difficulty each, energy `E(T) = E_hard(T) + sum_i |d_i - d_tar|`,
 //! symmetric Gaussian waypoint moves with a decaying scale, a decaying
 //! temperature. A move of waypoint `k` changes segments `k - 1` and `k`, and
-//! segment `k + 1`'s previous patch and yaw; only those descriptors are
-//! recomputed and scored, for all chains in one batch per iteration.
+//! segment `k + 1`'s previous patch and yaw; only those segments are scored,
+//! for all chains in one batch per iteration, and only the two patches that
+//! end or start at `k` are sampled from the map (the others are cached).
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
-use tacl_descriptors::{DescriptorBatch, DescriptorConfig, SegmentRef, describe};
+use tacl_descriptors::{DescriptorBatch, DescriptorConfig, heading_rad, wrap_rad};
 use tacl_tasks::{HardEnergy, Trajectory};
 
 use crate::{Result, config_err};
@@ -180,6 +181,73 @@ fn energy_of(hard: f64, d: &[f32], target: f32) -> f64 {
     hard + d.iter().map(|&x| (x - target).abs() as f64).sum::<f64>()
 }
 
+/// The height patch and mask of every segment of every chain, `cells` each:
+/// a segment's patch is also the next segment's previous patch, so a move of
+/// waypoint `k` needs only the two patches that end or start at it.
+struct PatchCache {
+    cells: usize,
+    /// Per chain, segments x cells.
+    h: Vec<Vec<f32>>,
+    m: Vec<Vec<f32>>,
+}
+
+impl PatchCache {
+    fn h(&self, c: usize, i: usize) -> &[f32] {
+        &self.h[c][i * self.cells..(i + 1) * self.cells]
+    }
+    fn m(&self, c: usize, i: usize) -> &[f32] {
+        &self.m[c][i * self.cells..(i + 1) * self.cells]
+    }
+}
+
+/// Computes the patches of `jobs` ((start, end) pairs) in parallel into
+/// `h`, `m` (resized to `jobs.len() x cells`).
+fn patches(
+    map: &tacl_terrain::HeightMap,
+    desc: &DescriptorConfig,
+    jobs: &[([f32; 2], [f32; 2])],
+    h: &mut Vec<f32>,
+    m: &mut Vec<f32>,
+) {
+    use rayon::prelude::*;
+    let c = desc.cells();
+    h.resize(jobs.len() * c, 0.0);
+    m.resize(jobs.len() * c, 0.0);
+    h.par_chunks_mut(c)
+        .zip(m.par_chunks_mut(c))
+        .zip(jobs.par_iter())
+        .with_min_len(64)
+        .for_each(|((h, m), (a, b))| tacl_descriptors::patch(map, desc, *a, *b, h, m));
+}
+
+/// Appends segment `i` of waypoints `w` to `batch` from its current patch
+/// (`hc`, `mc`) and its previous one (`prev`, none for segment 0).
+fn push_segment(
+    batch: &mut DescriptorBatch,
+    w: &[[f32; 2]],
+    i: usize,
+    (hc, mc): (&[f32], &[f32]),
+    prev: Option<(&[f32], &[f32])>,
+) {
+    batch.h_c.extend_from_slice(hc);
+    batch.m_c.extend_from_slice(mc);
+    match prev {
+        Some((hp, mp)) => {
+            batch.h_p.extend_from_slice(hp);
+            batch.m_p.extend_from_slice(mp);
+            batch.yaw.push(wrap_rad(
+                heading_rad(w[i], w[i + 1]) - heading_rad(w[i - 1], w[i]),
+            ));
+        }
+        None => {
+            batch.h_p.resize(batch.h_p.len() + hc.len(), 0.0);
+            batch.m_p.resize(batch.m_p.len() + hc.len(), 0.0);
+            batch.yaw.push(0.0);
+        }
+    }
+    batch.len += 1;
+}
+
 /// Runs the chains from `init` (one per chain; cycled if fewer).
 pub fn run(
     energy: &HardEnergy,
@@ -194,17 +262,46 @@ pub fn run(
     let map = energy.map();
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let n = cfg.chains;
+    let cells = desc.cells();
     let mut trajs: Vec<Trajectory> = (0..n).map(|c| init[c % init.len()].clone()).collect();
     for (c, t) in trajs.iter_mut().enumerate() {
         t.id = c as u64;
     }
     let targets: Vec<f32> = (0..n).map(|_| cfg.draw_target(&mut rng)).collect();
-    // Initial difficulties: every segment of every chain.
-    let segs = tacl_descriptors::segments_of(&trajs);
-    let mut batch = DescriptorBatch::new(desc.cells());
-    describe(map, desc, &segs, &mut batch);
+    // Initial patches and difficulties: every segment of every chain.
+    let jobs: Vec<([f32; 2], [f32; 2])> = trajs
+        .iter()
+        .flat_map(|t| t.waypoints_m.windows(2).map(|w| (w[0], w[1])))
+        .collect();
+    let (mut ph, mut pm) = (Vec::new(), Vec::new());
+    patches(map, desc, &jobs, &mut ph, &mut pm);
+    let mut cache = PatchCache {
+        cells,
+        h: Vec::with_capacity(n),
+        m: Vec::with_capacity(n),
+    };
+    let mut at = 0;
+    for t in &trajs {
+        let k = t.num_segments() * cells;
+        cache.h.push(ph[at..at + k].to_vec());
+        cache.m.push(pm[at..at + k].to_vec());
+        at += k;
+    }
+    let mut batch = DescriptorBatch::new(cells);
+    for (c, t) in trajs.iter().enumerate() {
+        for i in 0..t.num_segments() {
+            let prev = (i > 0).then(|| (cache.h(c, i - 1), cache.m(c, i - 1)));
+            push_segment(
+                &mut batch,
+                &t.waypoints_m,
+                i,
+                (cache.h(c, i), cache.m(c, i)),
+                prev,
+            );
+        }
+    }
     let scores = scorer.score(&batch);
-    let mut evals = segs.len() as u64;
+    let mut evals = batch.len as u64;
     let mut d: Vec<Vec<f32>> = Vec::with_capacity(n);
     let mut at = 0;
     for t in &trajs {
@@ -217,18 +314,21 @@ pub fn run(
     let initial_energy = e.iter().sum::<f64>() / n as f64;
     let (mut proposed, mut accepted) = (0u64, 0u64);
     let j_max = cfg.iterations.max(2) - 1;
-    let mut prop_segs: Vec<SegmentRef> = Vec::new();
-    let mut owners: Vec<(usize, usize)> = Vec::new();
-    let mut moves: Vec<(usize, [f32; 2])> = Vec::with_capacity(n);
+    // Per chain: the moved waypoint, its new position, and where its new
+    // patches (segment k - 1, segment k) sit among this iteration's jobs.
+    let mut moves: Vec<(usize, [f32; 2], Option<usize>, Option<usize>)> = Vec::with_capacity(n);
+    let mut jobs: Vec<([f32; 2], [f32; 2])> = Vec::with_capacity(2 * n);
+    let mut owners: Vec<(usize, usize)> = Vec::with_capacity(3 * n);
+    let mut moved: Vec<[f32; 2]> = Vec::new();
+    let mut new_d: Vec<f32> = Vec::new();
     for j in 0..cfg.iterations {
         let f = j as f64 / j_max as f64;
         let sigma =
             cfg.proposal_std_m * (cfg.proposal_std_final_m / cfg.proposal_std_m).powf(f as f32);
         let temp = cfg.temperature * (cfg.temperature_final / cfg.temperature).powf(f);
-        prop_segs.clear();
-        owners.clear();
         moves.clear();
-        for (c, t) in trajs.iter().enumerate() {
+        jobs.clear();
+        for t in &trajs {
             let w = &t.waypoints_m;
             let k = rng.random_range(0..w.len());
             let (u1, u2, u3): (f32, f32, f32) =
@@ -239,41 +339,95 @@ pub fn run(
                 w[k][0] + r * (std::f32::consts::TAU * u2).cos(),
                 w[k][1] + r * (std::f32::consts::TAU * u2).sin(),
             ];
-            moves.push((k, p));
-            let mut moved = w.clone();
+            let before = (k > 0).then(|| {
+                jobs.push((w[k - 1], p));
+                jobs.len() - 1
+            });
+            let after = (k + 1 < w.len()).then(|| {
+                jobs.push((p, w[k + 1]));
+                jobs.len() - 1
+            });
+            moves.push((k, p, before, after));
+        }
+        patches(map, desc, &jobs, &mut ph, &mut pm);
+        let new_patch = |q: usize| {
+            (
+                &ph[q * cells..(q + 1) * cells],
+                &pm[q * cells..(q + 1) * cells],
+            )
+        };
+        // The changed segments of every chain, in one batch.
+        batch.len = 0;
+        for v in [
+            &mut batch.h_c,
+            &mut batch.m_c,
+            &mut batch.h_p,
+            &mut batch.m_p,
+        ] {
+            v.clear();
+        }
+        batch.yaw.clear();
+        owners.clear();
+        for (c, t) in trajs.iter().enumerate() {
+            let (k, p, before, after) = moves[c];
+            moved.clear();
+            moved.extend_from_slice(&t.waypoints_m);
             moved[k] = p;
-            let moved = Trajectory {
-                id: t.id,
-                waypoints_m: moved,
-                level: t.level,
-            };
-            let lo = k.saturating_sub(1);
-            let hi = (k + 1).min(t.num_segments() - 1);
-            for i in lo..=hi {
-                prop_segs.push(SegmentRef::of(&moved, i));
+            let last = t.num_segments() - 1;
+            if let Some(q) = before {
+                // Segment k - 1: new patch, cached previous.
+                let i = k - 1;
+                let prev = (i > 0).then(|| (cache.h(c, i - 1), cache.m(c, i - 1)));
+                push_segment(&mut batch, &moved, i, new_patch(q), prev);
                 owners.push((c, i));
             }
+            if let Some(q) = after {
+                // Segment k: new patch, previous new as well.
+                push_segment(&mut batch, &moved, k, new_patch(q), before.map(new_patch));
+                owners.push((c, k));
+                if k < last {
+                    // Segment k + 1: cached patch, new previous.
+                    let i = k + 1;
+                    push_segment(
+                        &mut batch,
+                        &moved,
+                        i,
+                        (cache.h(c, i), cache.m(c, i)),
+                        Some(new_patch(q)),
+                    );
+                    owners.push((c, i));
+                }
+            }
         }
-        describe(map, desc, &prop_segs, &mut batch);
         let s = scorer.score(&batch);
-        evals += prop_segs.len() as u64;
+        evals += batch.len as u64;
         let mut at = 0;
         for c in 0..n {
-            let (k, p) = moves[c];
-            let mut new_d = d[c].clone();
+            let (k, p, before, after) = moves[c];
+            new_d.clear();
+            new_d.extend_from_slice(&d[c]);
             while at < owners.len() && owners[at].0 == c {
                 new_d[owners[at].1] = s[at];
                 at += 1;
             }
-            let mut t = trajs[c].clone();
+            let t = &mut trajs[c];
+            let old = t.waypoints_m[k];
             t.waypoints_m[k] = p;
-            let new_e = energy_of(energy.energy(&t), &new_d, targets[c]);
+            let new_e = energy_of(energy.energy(t), &new_d, targets[c]);
             proposed += 1;
             if mh_accept(new_e - e[c], temp, rng.random()) {
                 accepted += 1;
-                trajs[c] = t;
-                d[c] = new_d;
+                d[c].copy_from_slice(&new_d);
                 e[c] = new_e;
+                for (q, i) in [(before, k.wrapping_sub(1)), (after, k)] {
+                    if let Some(q) = q {
+                        let (h, m) = new_patch(q);
+                        cache.h[c][i * cells..(i + 1) * cells].copy_from_slice(h);
+                        cache.m[c][i * cells..(i + 1) * cells].copy_from_slice(m);
+                    }
+                }
+            } else {
+                t.waypoints_m[k] = old;
             }
         }
     }

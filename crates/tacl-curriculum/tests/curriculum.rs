@@ -128,6 +128,31 @@ impl SegmentScorer for ByLength {
     }
 }
 
+/// Reads every part of a descriptor (both patches, both masks, the yaw).
+struct ByEverything;
+
+impl SegmentScorer for ByEverything {
+    fn score(&self, b: &DescriptorBatch) -> Vec<f32> {
+        let c = b.cells;
+        (0..b.len)
+            .map(|i| {
+                let r = i * c..(i + 1) * c;
+                let dot = |v: &[f32], w: f32| {
+                    v.iter()
+                        .enumerate()
+                        .map(|(k, x)| x * (1.0 + (k as f32 * w).sin()))
+                        .sum::<f32>()
+                };
+                let x = dot(&b.h_c[r.clone()], 0.7) - 0.5 * dot(&b.h_p[r.clone()], 1.3)
+                    + 0.01 * dot(&b.m_c[r.clone()], 0.3)
+                    + 0.02 * dot(&b.m_p[r], 0.9)
+                    + b.yaw[i];
+                1.0 / (1.0 + (-x).exp())
+            })
+            .collect()
+    }
+}
+
 #[test]
 fn the_sampler_reaches_low_energy_on_a_synthetic_evaluator() {
     // A ramp along x (any map will do: the scorer reads segment lengths).
@@ -175,6 +200,32 @@ fn the_sampler_reaches_low_energy_on_a_synthetic_evaluator() {
     )
     .unwrap();
     assert_eq!(again.trajectories, out.trajectories);
+
+    // The sampler reuses the patches a move leaves alone; what it scored must
+    // be what a full description of its final chains scores.
+    let out = sampler::run(
+        &energy,
+        &DescriptorConfig::default(),
+        &ByEverything,
+        &init,
+        &McmcConfig {
+            chains: 64,
+            iterations: 100,
+            ..Default::default()
+        },
+        6,
+    )
+    .unwrap();
+    let segs = tacl_descriptors::segments_of(&out.trajectories);
+    let mut b = DescriptorBatch::new(DescriptorConfig::default().cells());
+    describe(energy.map(), &DescriptorConfig::default(), &segs, &mut b);
+    let fresh = ByEverything.score(&b);
+    let logged: Vec<f32> = out.difficulties.iter().flatten().copied().collect();
+    assert_eq!(fresh.len(), logged.len());
+    for (a, b) in fresh.iter().zip(&logged) {
+        assert!((a - b).abs() < 1e-6, "{a} vs {b}");
+    }
+    assert!(out.stats.acceptance > 0.0);
 
     // Bad target intervals are named.
     for (a, b) in [(0.5, 0.5), (0.8, 0.2), (-0.1, 0.5), (0.2, 1.5)] {

@@ -55,8 +55,15 @@ pub fn macs_per_sample(layout: ObsLayout, actions: usize, p: &PolicyConfig) -> f
 }
 
 /// Times one update over `steps x envs` synthetic transitions on `threads`
-/// libtorch threads (after one untimed warm-up update).
-pub fn ppo_update(envs: usize, steps: usize, threads: usize, seed: u64) -> Result<UpdateBench> {
+/// libtorch threads: the median of `repeats` updates after one untimed
+/// warm-up update.
+pub fn ppo_update(
+    envs: usize,
+    steps: usize,
+    threads: usize,
+    seed: u64,
+    repeats: usize,
+) -> Result<UpdateBench> {
     tch::set_num_threads(threads as i32);
     tch::manual_seed(seed as i64);
     let layout = ObsLayout::TEACHER;
@@ -88,9 +95,16 @@ pub fn ppo_update(envs: usize, steps: usize, threads: usize, seed: u64) -> Resul
     }
     ppo.finish_rollout(&mut storage, &obs);
     ppo.update(&storage, &mut rng);
-    let t = Instant::now();
-    ppo.update(&storage, &mut rng);
-    let seconds = t.elapsed().as_secs_f64();
+    // The median of `repeats` timed updates after the warm-up one.
+    let mut times: Vec<f64> = (0..repeats.max(1))
+        .map(|_| {
+            let t = Instant::now();
+            ppo.update(&storage, &mut rng);
+            t.elapsed().as_secs_f64()
+        })
+        .collect();
+    times.sort_by(f64::total_cmp);
+    let seconds = times[times.len() / 2];
     let batch = steps * envs;
     let samples = (batch * cfg.learning_epochs) as f64;
     let flops_per_sample = 6.0 * macs_per_sample(layout, 12, &policy);

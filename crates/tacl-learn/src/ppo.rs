@@ -549,10 +549,15 @@ impl Ppo {
         let reg_coef = self.priv_reg_coef();
         let mut stats = UpdateStats::default();
         let mut updates = 0.0;
+        // The minibatch's observations are gathered into one buffer for the
+        // whole update: a fresh allocation of this size per minibatch goes
+        // to the kernel (mmap) and costs its page faults every time. The
+        // graph that reads the buffer is gone by the next gather.
+        let o_buf = Tensor::empty([batch as i64, storage.obs_dim as i64], (Kind::Float, dev));
         for _ in 0..self.cfg.learning_epochs {
             for m in 0..self.cfg.mini_batches {
                 let idx = Tensor::from_slice(&perm[m * batch..(m + 1) * batch]).to_device(dev);
-                let o = obs.index_select(0, &idx);
+                let o = obs.index_select_out(&o_buf, 0, &idx);
                 let mean = self.ac.actor_mean(&o, false);
                 let a = actions.index_select(0, &idx);
                 let log_prob = self.ac.log_prob(&mean, &a);

@@ -177,7 +177,9 @@ impl HeightMap {
     }
 
     /// Height by bilinear interpolation; points outside the map take the nearest
-    /// border value.
+    /// border value. Inlined: the descriptors call it per cell from another
+    /// crate.
+    #[inline]
     pub fn sample_bilinear(&self, x_m: f32, y_m: f32) -> f32 {
         let (gx, gy) = self.grid_coords(x_m, y_m);
         let gx = gx.clamp(0.0, (self.nx - 1) as f32);

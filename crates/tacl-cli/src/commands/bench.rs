@@ -169,6 +169,10 @@ struct PpoArgs {
     /// Seed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// Timed updates per side after the warm-up; each side reports its
+    /// median (single updates vary by 10 % from run to run).
+    #[arg(long, default_value_t = 3)]
+    repeats: usize,
 }
 
 #[derive(serde::Serialize)]
@@ -183,6 +187,9 @@ struct PpoFigures {
     gflops: f64,
     tacl_update_s: f64,
     torch_update_s: f64,
+    repeats: usize,
+    /// `OMP_WAIT_POLICY` of both sides (the program sets PASSIVE unless told).
+    omp_wait_policy: String,
 }
 
 fn run_ppo(a: &PpoArgs) -> Result<()> {
@@ -194,7 +201,7 @@ fn run_ppo(a: &PpoArgs) -> Result<()> {
         "bench ppo: batch {} x {} on {} threads ...",
         a.steps, a.envs, a.threads
     );
-    let r = tacl_learn::bench::ppo_update(a.envs, a.steps, a.threads, a.seed)?;
+    let r = tacl_learn::bench::ppo_update(a.envs, a.steps, a.threads, a.seed, a.repeats)?;
     let peak = tacl_learn::bench::matmul_peak_gflops(2048, a.threads);
     let out = std::process::Command::new(&a.python)
         .arg(&a.script)
@@ -209,6 +216,8 @@ fn run_ppo(a: &PpoArgs) -> Result<()> {
             &a.threads.to_string(),
             "--seed",
             &a.seed.to_string(),
+            "--repeats",
+            &a.repeats.to_string(),
         ])
         .output()
         .with_context(|| format!("{}: cannot run", a.python.display()))?;
@@ -236,6 +245,8 @@ fn run_ppo(a: &PpoArgs) -> Result<()> {
         gflops: r.gflops,
         tacl_update_s: r.seconds,
         torch_update_s: torch["seconds"].as_f64().unwrap_or(f64::NAN),
+        repeats: a.repeats,
+        omp_wait_policy: std::env::var("OMP_WAIT_POLICY").unwrap_or_default(),
     };
     let text = serde_json::to_string_pretty(&f)?;
     println!("{text}");
