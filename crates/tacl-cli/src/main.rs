@@ -58,8 +58,23 @@ fn passive_openmp() {
     eprintln!("warning: could not restart with OMP_WAIT_POLICY=PASSIVE: {err}");
 }
 
+/// glibc serves allocations above 32 MiB (every minibatch activation of the
+/// reference networks) with a fresh mmap and gives them back on free, so each
+/// PPO minibatch pays their page faults again; from the heap, freed memory
+/// is reused. The heap then stays at its peak size, which a training process
+/// reaches in its first iteration anyway.
+fn reuse_large_allocations() {
+    // SAFETY: mallopt only changes allocator parameters; it is called before
+    // any other thread exists.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_MAX, 0);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, i32::MAX);
+    }
+}
+
 fn main() -> std::process::ExitCode {
     passive_openmp();
+    reuse_large_allocations();
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Map(a) => commands::map::run(a),
