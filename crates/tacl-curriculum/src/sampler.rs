@@ -248,6 +248,16 @@ fn push_segment(
     batch.len += 1;
 }
 
+/// One chain's proposal: the moved waypoint, its new position, and where its
+/// new patches (segment `k - 1`, segment `k`) sit among the iteration's jobs.
+#[derive(Clone, Copy)]
+struct Move {
+    k: usize,
+    p: [f32; 2],
+    before: Option<usize>,
+    after: Option<usize>,
+}
+
 /// Runs the chains from `init` (one per chain; cycled if fewer).
 pub fn run(
     energy: &HardEnergy,
@@ -314,9 +324,7 @@ pub fn run(
     let initial_energy = e.iter().sum::<f64>() / n as f64;
     let (mut proposed, mut accepted) = (0u64, 0u64);
     let j_max = cfg.iterations.max(2) - 1;
-    // Per chain: the moved waypoint, its new position, and where its new
-    // patches (segment k - 1, segment k) sit among this iteration's jobs.
-    let mut moves: Vec<(usize, [f32; 2], Option<usize>, Option<usize>)> = Vec::with_capacity(n);
+    let mut moves: Vec<Move> = Vec::with_capacity(n);
     let mut jobs: Vec<([f32; 2], [f32; 2])> = Vec::with_capacity(2 * n);
     let mut owners: Vec<(usize, usize)> = Vec::with_capacity(3 * n);
     let mut moved: Vec<[f32; 2]> = Vec::new();
@@ -347,7 +355,12 @@ pub fn run(
                 jobs.push((p, w[k + 1]));
                 jobs.len() - 1
             });
-            moves.push((k, p, before, after));
+            moves.push(Move {
+                k,
+                p,
+                before,
+                after,
+            });
         }
         patches(map, desc, &jobs, &mut ph, &mut pm);
         let new_patch = |q: usize| {
@@ -369,7 +382,12 @@ pub fn run(
         batch.yaw.clear();
         owners.clear();
         for (c, t) in trajs.iter().enumerate() {
-            let (k, p, before, after) = moves[c];
+            let Move {
+                k,
+                p,
+                before,
+                after,
+            } = moves[c];
             moved.clear();
             moved.extend_from_slice(&t.waypoints_m);
             moved[k] = p;
@@ -403,7 +421,12 @@ pub fn run(
         evals += batch.len as u64;
         let mut at = 0;
         for c in 0..n {
-            let (k, p, before, after) = moves[c];
+            let Move {
+                k,
+                p,
+                before,
+                after,
+            } = moves[c];
             new_d.clear();
             new_d.extend_from_slice(&d[c]);
             while at < owners.len() && owners[at].0 == c {
