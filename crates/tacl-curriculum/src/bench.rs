@@ -302,11 +302,7 @@ pub fn run(energy: &HardEnergy, cfg: &BenchConfig) -> Result<(CurriculumBench, V
                 cfg.seed + ci as u64,
             )?;
             if kind == "cvae" {
-                let segs: Vec<SegmentRef> = sampled
-                    .trajectories
-                    .iter()
-                    .flat_map(|t| (0..t.num_segments()).map(move |i| SegmentRef::of(t, i)))
-                    .collect();
+                let segs = segments_of(&sampled.trajectories);
                 let h = segs.iter().map(|s| crossed_height(map, s)).sum::<f64>()
                     / segs.len().max(1) as f64;
                 out.mean_crossed_height_by_capability.push(h);
@@ -318,11 +314,6 @@ pub fn run(energy: &HardEnergy, cfg: &BenchConfig) -> Result<(CurriculumBench, V
                     out.update_seconds = out.fit_seconds + out.sampler_seconds;
                     // What the sampler reached against the truth (the gap
                     // behind a calibration error).
-                    let segs: Vec<SegmentRef> = sampled
-                        .trajectories
-                        .iter()
-                        .flat_map(|t| (0..t.num_segments()).map(move |i| SegmentRef::of(t, i)))
-                        .collect();
                     let k = segs.len().max(1) as f64;
                     out.sampled_mean_predicted_difficulty = sampled
                         .difficulties
