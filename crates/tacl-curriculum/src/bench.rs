@@ -48,7 +48,7 @@ pub struct BenchConfig {
 impl Default for BenchConfig {
     fn default() -> Self {
         Self {
-            train_trajectories: 6000,
+            train_trajectories: 16000,
             test_trajectories: 3000,
             queue_size: 4096,
             capabilities_m: vec![0.15, 0.3, 0.45],
@@ -76,10 +76,16 @@ pub struct CurriculumBench {
     pub calibration_bins: Vec<(f64, f64, usize)>,
     /// Capabilities of the sweep, m.
     pub capabilities_m: Vec<f32>,
-    /// Mean largest height change crossed by a sampled segment, per capability, m.
+    /// Mean height a sampled segment asks the robot to cross, per capability,
+    /// m: its largest climb over the model's window, or its largest drop
+    /// weighted as the model weighs drops (the model's difficulty without the
+    /// turn), so that a drop and a climb count as the model finds them hard.
     pub mean_crossed_height_by_capability: Vec<f64>,
     /// The same for uniformly random feasible segments, m (reference).
     pub random_crossed_height_m: f64,
+    /// Mean largest absolute height change (drops counted fully) of a sampled
+    /// segment, per capability, m.
+    pub mean_abs_height_change_by_capability: Vec<f64>,
     /// Descriptors per second (batched, this machine's threads).
     pub descriptors_per_s: f64,
     /// Segment evaluations (descriptor + score) per second inside the sampler.
@@ -91,6 +97,10 @@ pub struct CurriculumBench {
     pub fit_seconds: f64,
     /// Of which the sampler.
     pub sampler_seconds: f64,
+    /// Of the sampler's MH iterations, seconds sampling patches.
+    pub sampler_patch_seconds: f64,
+    /// Of the sampler's MH iterations, seconds scoring.
+    pub sampler_score_seconds: f64,
     /// Sampler acceptance rate.
     pub acceptance: f64,
     /// Mean target d_tar of the chains.
@@ -104,6 +114,12 @@ pub struct CurriculumBench {
     pub label_failure_rate: f64,
     /// Held-out segments.
     pub test_segments: usize,
+    /// `calibration_error` at every capability of the sweep.
+    pub calibration_error_by_capability: Vec<f64>,
+    /// The calibration error of the same sampler run with the known answer as
+    /// its scorer, per capability: what the search reaches with a perfect
+    /// evaluator (the rest of `calibration_error` is the evaluator's).
+    pub oracle_calibration_error_by_capability: Vec<f64>,
 }
 
 /// Scores segments with a boxed model, prior-corrected as the loop does.
@@ -115,6 +131,77 @@ impl sampler::SegmentScorer for ModelScorer<'_> {
         shift_probabilities(&mut p, self.1);
         p
     }
+}
+
+/// The known answer as a scorer, read from the descriptors themselves (the
+/// sampler hands its scorer patches, not segments): the largest height change
+/// along the patch's two central columns over about the model's window, drops
+/// weighted, plus the turn. Only the benchmark's oracle run uses it.
+struct PatchOracle {
+    model: CapabilityModel,
+    desc: DescriptorConfig,
+}
+
+impl sampler::SegmentScorer for PatchOracle {
+    fn score(&self, b: &DescriptorBatch) -> Vec<f32> {
+        let (rows, cols) = (self.desc.rows, self.desc.cols);
+        let w = ((self.model.window_m / self.desc.row_step_m).round() as usize).max(1);
+        let c0 = (cols.max(2) - 2) / 2;
+        let centre = |p: &[f32], r: usize| {
+            let c1 = (c0 + 1).min(cols - 1);
+            0.5 * (p[r * cols + c0] + p[r * cols + c1])
+        };
+        (0..b.len)
+            .map(|i| {
+                let h = &b.h_c[i * b.cells..(i + 1) * b.cells];
+                let m = &b.m_c[i * b.cells..(i + 1) * b.cells];
+                let n = (0..rows).filter(|&r| m[r * cols] > 0.5).count();
+                let mut worst = 0.0f32;
+                for r in 0..n.saturating_sub(w) {
+                    let d = centre(h, r + w) - centre(h, r);
+                    worst = worst.max(d).max(-d * self.model.drop_weight);
+                }
+                let x = self.model.sharpness_per_m
+                    * (worst + self.model.turn_weight_m_per_rad * b.yaw[i].abs()
+                        - self.model.capability_m);
+                1.0 / (1.0 + (-x).exp())
+            })
+            .collect()
+    }
+}
+
+/// Per target bin (0.1 wide over [0.2, 0.8]): mean target, true failure rate
+/// of the sampled segments under `model`, segments.
+fn calibration_bins(
+    map: &tacl_terrain::HeightMap,
+    model: &CapabilityModel,
+    sampled: &Sampled,
+) -> Vec<(f64, f64, usize)> {
+    let edges = [0.2f32, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8];
+    let mut bins = Vec::new();
+    for w in edges.windows(2) {
+        let (mut ts, mut ps, mut k) = (0.0, 0.0, 0usize);
+        for (c, t) in sampled.trajectories.iter().enumerate() {
+            let tar = sampled.targets[c];
+            if tar < w[0] || tar >= w[1] && w[1] < 0.8 {
+                continue;
+            }
+            for i in 0..t.num_segments() {
+                ts += tar as f64;
+                ps += model.failure_probability(map, &SegmentRef::of(t, i)) as f64;
+                k += 1;
+            }
+        }
+        if k > 0 {
+            bins.push((ts / k as f64, ps / k as f64, k));
+        }
+    }
+    bins
+}
+
+/// Mean over bins of |target - true failure rate|.
+fn calibration_error(bins: &[(f64, f64, usize)]) -> f64 {
+    bins.iter().map(|(t, p, _)| (t - p).abs()).sum::<f64>() / bins.len().max(1) as f64
 }
 
 /// Sampled trajectories of one (method, capability) for the figures.
@@ -177,10 +264,11 @@ fn accuracy(pred: &[f32], labels: &[bool]) -> f64 {
     ok as f64 / labels.len().max(1) as f64
 }
 
-/// Largest absolute height change over the window along a segment, m.
-fn crossed_height(map: &tacl_terrain::HeightMap, s: &SegmentRef) -> f64 {
+/// Height to cross along a segment, m: the largest climb over the model's
+/// window or the largest drop times `drop_weight` (1 for the absolute change).
+fn crossed_height(map: &tacl_terrain::HeightMap, s: &SegmentRef, drop_weight: f32) -> f64 {
     let m = CapabilityModel {
-        drop_weight: 1.0,
+        drop_weight,
         turn_weight_m_per_rad: 0.0,
         ..Default::default()
     };
@@ -254,8 +342,12 @@ pub fn run(energy: &HardEnergy, cfg: &BenchConfig) -> Result<(CurriculumBench, V
     let t = Instant::now();
     let _ = batch_of(map, &cfg.descriptors, &all);
     out.descriptors_per_s = all.len() as f64 / t.elapsed().as_secs_f64();
-    out.random_crossed_height_m =
-        all.iter().map(|s| crossed_height(map, s)).sum::<f64>() / all.len() as f64;
+    let drop_w = CapabilityModel::default().drop_weight;
+    out.random_crossed_height_m = all
+        .iter()
+        .map(|s| crossed_height(map, s, drop_w))
+        .sum::<f64>()
+        / all.len() as f64;
 
     let mut samples = Vec::new();
     let mid = cfg.capabilities_m.len() / 2;
@@ -303,14 +395,36 @@ pub fn run(energy: &HardEnergy, cfg: &BenchConfig) -> Result<(CurriculumBench, V
             )?;
             if kind == "cvae" {
                 let segs = segments_of(&sampled.trajectories);
-                let h = segs.iter().map(|s| crossed_height(map, s)).sum::<f64>()
-                    / segs.len().max(1) as f64;
-                out.mean_crossed_height_by_capability.push(h);
+                let mean_h = |w: f32| {
+                    segs.iter().map(|s| crossed_height(map, s, w)).sum::<f64>()
+                        / segs.len().max(1) as f64
+                };
+                out.mean_crossed_height_by_capability.push(mean_h(drop_w));
+                out.mean_abs_height_change_by_capability.push(mean_h(1.0));
+                out.calibration_error_by_capability
+                    .push(calibration_error(&calibration_bins(map, &model, &sampled)));
+                // The same search with the known answer as its scorer: what
+                // the sampler reaches when the evaluator is perfect.
+                let oracle = sampler::run(
+                    energy,
+                    &cfg.descriptors,
+                    &PatchOracle {
+                        model: model.clone(),
+                        desc: cfg.descriptors.clone(),
+                    },
+                    &init_t,
+                    &cfg.sampler,
+                    cfg.seed + ci as u64,
+                )?;
+                out.oracle_calibration_error_by_capability
+                    .push(calibration_error(&calibration_bins(map, &model, &oracle)));
                 if ci == mid {
                     out.sampler_seconds = sampled.stats.seconds;
                     out.sampler_segment_evals_per_s =
                         sampled.stats.segment_evals as f64 / sampled.stats.seconds;
                     out.acceptance = sampled.stats.acceptance;
+                    out.sampler_patch_seconds = sampled.stats.patch_seconds;
+                    out.sampler_score_seconds = sampled.stats.score_seconds;
                     out.update_seconds = out.fit_seconds + out.sampler_seconds;
                     // What the sampler reached against the truth (the gap
                     // behind a calibration error).
@@ -330,31 +444,8 @@ pub fn run(energy: &HardEnergy, cfg: &BenchConfig) -> Result<(CurriculumBench, V
                     out.mean_target = sampled.targets.iter().map(|&x| x as f64).sum::<f64>()
                         / sampled.targets.len().max(1) as f64;
                     out.label_failure_rate = failure_rate;
-                    // Calibration: true failure rate of the sampled segments per target bin.
-                    let edges = [0.2f32, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8];
-                    for w in edges.windows(2) {
-                        let (mut ts, mut ps, mut k) = (0.0, 0.0, 0usize);
-                        for (c, t) in sampled.trajectories.iter().enumerate() {
-                            let tar = sampled.targets[c];
-                            if tar < w[0] || tar >= w[1] && w[1] < 0.8 {
-                                continue;
-                            }
-                            for i in 0..t.num_segments() {
-                                ts += tar as f64;
-                                ps += model.failure_probability(map, &SegmentRef::of(t, i)) as f64;
-                                k += 1;
-                            }
-                        }
-                        if k > 0 {
-                            out.calibration_bins.push((ts / k as f64, ps / k as f64, k));
-                        }
-                    }
-                    out.calibration_error = out
-                        .calibration_bins
-                        .iter()
-                        .map(|(t, p, _)| (t - p).abs())
-                        .sum::<f64>()
-                        / out.calibration_bins.len().max(1) as f64;
+                    out.calibration_bins = calibration_bins(map, &model, &sampled);
+                    out.calibration_error = calibration_error(&out.calibration_bins);
                 }
             }
             samples.push(BenchSample {

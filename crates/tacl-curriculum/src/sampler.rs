@@ -38,6 +38,23 @@ pub struct McmcConfig {
     pub target_mean: f32,
     /// Its standard deviation. Range (0, 10].
     pub target_std: f32,
+    /// Probability that a proposal translates the whole trajectory by one
+    /// Gaussian offset (the proposal scale) instead of moving one waypoint:
+    /// lets a chain carry its shape to terrain of the right height without
+    /// breaking its segment lengths. Range [0, 1 - rotate_prob].
+    pub translate_prob: f32,
+    /// Probability that a proposal rotates the whole trajectory about one of
+    /// its waypoints by a Gaussian angle. Range [0, 1 - translate_prob].
+    pub rotate_prob: f32,
+    /// Standard deviation of that angle at the first iteration, rad; it decays
+    /// by the same factor as the proposal scale. Range (0, pi].
+    pub rotation_std_rad: f32,
+    /// Chains start from a greedy construction when above 0: each waypoint is
+    /// the best of this many random feasible candidates for the chain's target
+    /// (the first segment's start drawn uniformly over the feasible cells).
+    /// 0 starts them from the given trajectories (the current task set).
+    /// Range [0, 4096].
+    pub init_candidates: usize,
 }
 
 impl Default for McmcConfig {
@@ -47,12 +64,16 @@ impl Default for McmcConfig {
             iterations: 60,
             proposal_std_m: 0.6,
             proposal_std_final_m: 0.05,
-            temperature: 0.5,
+            temperature: 0.1,
             temperature_final: 0.005,
             alpha: 0.2,
             beta: 0.8,
             target_mean: 0.5,
             target_std: 0.2,
+            translate_prob: 0.25,
+            rotate_prob: 0.15,
+            rotation_std_rad: 0.6,
+            init_candidates: 32,
         }
     }
 }
@@ -108,6 +129,30 @@ impl McmcConfig {
                 "need 0 < temperature_final <= temperature <= 1000".into(),
             );
         }
+        let probs_ok = (0.0..=1.0).contains(&self.translate_prob)
+            && (0.0..=1.0).contains(&self.rotate_prob)
+            && self.translate_prob + self.rotate_prob <= 1.0;
+        if !probs_ok {
+            return bad(
+                "translate_prob",
+                format!(
+                    "translate_prob = {} and rotate_prob = {} must lie in [0, 1] and sum to at most 1",
+                    self.translate_prob, self.rotate_prob
+                ),
+            );
+        }
+        if !(self.rotation_std_rad > 0.0 && self.rotation_std_rad <= std::f32::consts::PI) {
+            return bad(
+                "rotation_std_rad",
+                format!("{} is outside the range (0, pi]", self.rotation_std_rad),
+            );
+        }
+        if self.init_candidates > 4096 {
+            return bad(
+                "init_candidates",
+                format!("{} is outside the range [0, 4096]", self.init_candidates),
+            );
+        }
         if !(self.target_std > 0.0 && self.target_std <= 10.0) {
             return bad(
                 "target_std",
@@ -161,6 +206,10 @@ pub struct SamplerStats {
     pub segment_evals: u64,
     /// Seconds spent.
     pub seconds: f64,
+    /// Of which sampling patches from the map.
+    pub patch_seconds: f64,
+    /// Of which scoring (the evaluator).
+    pub score_seconds: f64,
 }
 
 /// The output of a run: trajectories with their targets and predicted
@@ -248,17 +297,193 @@ fn push_segment(
     batch.len += 1;
 }
 
-/// One chain's proposal: the moved waypoint, its new position, and where its
-/// new patches (segment `k - 1`, segment `k`) sit among the iteration's jobs.
+/// One chain's proposal: the segments whose patches change (`lo..hi`) and
+/// where their new patches start among the iteration's jobs. The segments to
+/// score are `lo..hi` and, when it exists, `hi` (its previous patch and yaw
+/// change).
 #[derive(Clone, Copy)]
 struct Move {
-    k: usize,
-    p: [f32; 2],
-    before: Option<usize>,
-    after: Option<usize>,
+    lo: usize,
+    hi: usize,
+    job: usize,
 }
 
-/// Runs the chains from `init` (one per chain; cycled if fewer).
+/// A standard normal draw (Box-Muller, one of the pair).
+fn gauss(rng: &mut impl Rng) -> f32 {
+    let (u1, u2): (f32, f32) = (rng.random::<f32>().max(1e-12), rng.random());
+    (-2.0 * u1.ln()).sqrt() * (std::f32::consts::TAU * u2).cos()
+}
+
+/// Writes the proposal for `w` into `out` and returns the range of segments
+/// whose patches change. Every kind is symmetric (the reverse move has the
+/// same density), so the MH ratio is the energy ratio alone.
+fn propose(
+    w: &[[f32; 2]],
+    out: &mut Vec<[f32; 2]>,
+    cfg: &McmcConfig,
+    sigma: f32,
+    rot_std: f32,
+    rng: &mut impl Rng,
+) -> (usize, usize) {
+    out.clear();
+    out.extend_from_slice(w);
+    let nseg = w.len() - 1;
+    let u: f32 = rng.random();
+    if u < cfg.translate_prob {
+        let (dx, dy) = (sigma * gauss(rng), sigma * gauss(rng));
+        for p in out.iter_mut() {
+            p[0] += dx;
+            p[1] += dy;
+        }
+        (0, nseg)
+    } else if u < cfg.translate_prob + cfg.rotate_prob {
+        let pivot = w[rng.random_range(0..w.len())];
+        let a = rot_std * gauss(rng);
+        let (sn, cs) = a.sin_cos();
+        for p in out.iter_mut() {
+            let (x, y) = (p[0] - pivot[0], p[1] - pivot[1]);
+            *p = [pivot[0] + cs * x - sn * y, pivot[1] + sn * x + cs * y];
+        }
+        (0, nseg)
+    } else {
+        let k = rng.random_range(0..w.len());
+        let (u1, u2): (f32, f32) = (rng.random::<f32>().max(1e-12), rng.random());
+        let r = sigma * (-2.0 * u1.ln()).sqrt();
+        out[k][0] += r * (std::f32::consts::TAU * u2).cos();
+        out[k][1] += r * (std::f32::consts::TAU * u2).sin();
+        (k.saturating_sub(1), k.min(nseg - 1) + 1)
+    }
+}
+
+/// Builds one trajectory per chain greedily: every next waypoint is the best
+/// of `cfg.init_candidates` random feasible candidates (uniform heading and
+/// length within the segment limits) for the chain's target, scored with the
+/// previous segment chosen; the first start is drawn uniformly over the map's
+/// feasible points. A chain with no feasible candidate keeps its fallback.
+fn construct(
+    energy: &HardEnergy,
+    desc: &DescriptorConfig,
+    scorer: &dyn SegmentScorer,
+    fallback: &[Trajectory],
+    targets: &[f32],
+    cfg: &McmcConfig,
+    rng: &mut ChaCha8Rng,
+) -> Vec<Trajectory> {
+    let map = energy.map();
+    let lim = energy.config().clone();
+    let cells = desc.cells();
+    let n = fallback.len();
+    let k = cfg.init_candidates;
+    let ([x0, y0], [ex, ey]) = (map.origin_m(), map.extent_m());
+    let (x1, y1) = (x0 + ex, y0 + ey);
+    let feasible_point = |rng: &mut ChaCha8Rng| -> Option<[f32; 2]> {
+        (0..1000).find_map(|_| {
+            let p = [rng.random_range(x0..x1), rng.random_range(y0..y1)];
+            (energy.waypoint(p) == 0.0).then_some(p)
+        })
+    };
+    let mut w: Vec<Vec<[f32; 2]>> = vec![Vec::new(); n];
+    let mut failed = vec![false; n];
+    let mut last_h = vec![0.0f32; n * cells];
+    let mut last_m = vec![0.0f32; n * cells];
+    let nseg = fallback
+        .iter()
+        .map(Trajectory::num_segments)
+        .max()
+        .unwrap_or(0);
+    let (mut ph, mut pm) = (Vec::new(), Vec::new());
+    let mut jobs: Vec<([f32; 2], [f32; 2])> = Vec::new();
+    let mut owner: Vec<usize> = Vec::new();
+    let mut batch = DescriptorBatch::new(cells);
+    for step in 0..nseg {
+        jobs.clear();
+        owner.clear();
+        for c in 0..n {
+            if failed[c] || step >= fallback[c].num_segments() {
+                continue;
+            }
+            for _ in 0..k {
+                let start = match w[c].last() {
+                    Some(&p) => Some(p),
+                    None => feasible_point(rng),
+                };
+                let Some(a) = start else { continue };
+                let next = (0..20).find_map(|_| {
+                    let h = rng.random_range(0.0..std::f32::consts::TAU);
+                    let l = rng.random_range(lim.min_segment_m..=lim.max_segment_m);
+                    let p = [a[0] + l * h.cos(), a[1] + l * h.sin()];
+                    (energy.waypoint(p) == 0.0).then_some(p)
+                });
+                if let Some(b) = next {
+                    jobs.push((a, b));
+                    owner.push(c);
+                }
+            }
+        }
+        patches(map, desc, &jobs, &mut ph, &mut pm);
+        batch.clear();
+        for (q, (&c, &(a, b))) in owner.iter().zip(&jobs).enumerate() {
+            let cur = (
+                &ph[q * cells..(q + 1) * cells],
+                &pm[q * cells..(q + 1) * cells],
+            );
+            if step == 0 {
+                push_segment(&mut batch, &[a, b], 0, cur, None);
+            } else {
+                let prev = w[c][w[c].len() - 2];
+                let lp = (
+                    &last_h[c * cells..(c + 1) * cells],
+                    &last_m[c * cells..(c + 1) * cells],
+                );
+                push_segment(&mut batch, &[prev, a, b], 1, cur, Some(lp));
+            }
+        }
+        let d = scorer.score(&batch);
+        // The best candidate of every chain (the first on ties).
+        let mut best: Vec<Option<(f32, usize)>> = vec![None; n];
+        for (q, &c) in owner.iter().enumerate() {
+            let gap = (d[q] - targets[c]).abs();
+            if best[c].is_none_or(|(g, _)| gap < g) {
+                best[c] = Some((gap, q));
+            }
+        }
+        for c in 0..n {
+            if failed[c] || step >= fallback[c].num_segments() {
+                continue;
+            }
+            match best[c] {
+                Some((_, q)) => {
+                    let (a, b) = jobs[q];
+                    if step == 0 {
+                        w[c].push(a);
+                    }
+                    w[c].push(b);
+                    last_h[c * cells..(c + 1) * cells]
+                        .copy_from_slice(&ph[q * cells..(q + 1) * cells]);
+                    last_m[c * cells..(c + 1) * cells]
+                        .copy_from_slice(&pm[q * cells..(q + 1) * cells]);
+                }
+                None => failed[c] = true,
+            }
+        }
+    }
+    (0..n)
+        .map(|c| {
+            if failed[c] || w[c].len() != fallback[c].waypoints_m.len() {
+                fallback[c].clone()
+            } else {
+                Trajectory {
+                    waypoints_m: std::mem::take(&mut w[c]),
+                    ..fallback[c].clone()
+                }
+            }
+        })
+        .collect()
+}
+
+/// Runs the chains, one per `cfg.chains`, from `init` (cycled if fewer), or
+/// from a greedy construction when `cfg.init_candidates > 0` (`init` then
+/// gives each chain's waypoint count and its fallback).
 pub fn run(
     energy: &HardEnergy,
     desc: &DescriptorConfig,
@@ -278,6 +503,13 @@ pub fn run(
         t.id = c as u64;
     }
     let targets: Vec<f32> = (0..n).map(|_| cfg.draw_target(&mut rng)).collect();
+    let mut evals = 0u64;
+    if cfg.init_candidates > 0 {
+        trajs = construct(energy, desc, scorer, &trajs, &targets, cfg, &mut rng);
+        evals += (n * cfg.init_candidates) as u64
+            * trajs.iter().map(|t| t.num_segments() as u64).sum::<u64>()
+            / n.max(1) as u64;
+    }
     // Initial patches and difficulties: every segment of every chain.
     let jobs: Vec<([f32; 2], [f32; 2])> = trajs
         .iter()
@@ -311,7 +543,7 @@ pub fn run(
         }
     }
     let scores = scorer.score(&batch);
-    let mut evals = batch.len as u64;
+    evals += batch.len as u64;
     let mut d: Vec<Vec<f32>> = Vec::with_capacity(n);
     let mut at = 0;
     for t in &trajs {
@@ -323,46 +555,33 @@ pub fn run(
         .collect();
     let initial_energy = e.iter().sum::<f64>() / n as f64;
     let (mut proposed, mut accepted) = (0u64, 0u64);
+    let (mut patch_s, mut score_s) = (0.0f64, 0.0f64);
     let j_max = cfg.iterations.max(2) - 1;
     let mut moves: Vec<Move> = Vec::with_capacity(n);
     let mut jobs: Vec<([f32; 2], [f32; 2])> = Vec::with_capacity(2 * n);
     let mut owners: Vec<(usize, usize)> = Vec::with_capacity(3 * n);
-    let mut moved: Vec<[f32; 2]> = Vec::new();
+    let mut cands: Vec<Vec<[f32; 2]>> = trajs.iter().map(|t| t.waypoints_m.clone()).collect();
     let mut new_d: Vec<f32> = Vec::new();
     for j in 0..cfg.iterations {
         let f = j as f64 / j_max as f64;
-        let sigma =
-            cfg.proposal_std_m * (cfg.proposal_std_final_m / cfg.proposal_std_m).powf(f as f32);
+        let decay = (cfg.proposal_std_final_m / cfg.proposal_std_m).powf(f as f32);
+        let sigma = cfg.proposal_std_m * decay;
+        let rot_std = cfg.rotation_std_rad * decay;
         let temp = cfg.temperature * (cfg.temperature_final / cfg.temperature).powf(f);
         moves.clear();
         jobs.clear();
-        for t in &trajs {
-            let w = &t.waypoints_m;
-            let k = rng.random_range(0..w.len());
-            let (u1, u2, u3): (f32, f32, f32) =
-                (rng.random::<f32>().max(1e-12), rng.random(), rng.random());
-            let r = sigma * (-2.0 * u1.ln()).sqrt();
-            let _ = u3;
-            let p = [
-                w[k][0] + r * (std::f32::consts::TAU * u2).cos(),
-                w[k][1] + r * (std::f32::consts::TAU * u2).sin(),
-            ];
-            let before = (k > 0).then(|| {
-                jobs.push((w[k - 1], p));
-                jobs.len() - 1
-            });
-            let after = (k + 1 < w.len()).then(|| {
-                jobs.push((p, w[k + 1]));
-                jobs.len() - 1
-            });
+        for (t, cand) in trajs.iter().zip(cands.iter_mut()) {
+            let (lo, hi) = propose(&t.waypoints_m, cand, cfg, sigma, rot_std, &mut rng);
             moves.push(Move {
-                k,
-                p,
-                before,
-                after,
+                lo,
+                hi,
+                job: jobs.len(),
             });
+            jobs.extend((lo..hi).map(|i| (cand[i], cand[i + 1])));
         }
+        let tp = std::time::Instant::now();
         patches(map, desc, &jobs, &mut ph, &mut pm);
+        patch_s += tp.elapsed().as_secs_f64();
         let new_patch = |q: usize| {
             (
                 &ph[q * cells..(q + 1) * cells],
@@ -370,63 +589,30 @@ pub fn run(
             )
         };
         // The changed segments of every chain, in one batch.
-        batch.len = 0;
-        for v in [
-            &mut batch.h_c,
-            &mut batch.m_c,
-            &mut batch.h_p,
-            &mut batch.m_p,
-        ] {
-            v.clear();
-        }
-        batch.yaw.clear();
+        batch.clear();
         owners.clear();
         for (c, t) in trajs.iter().enumerate() {
-            let Move {
-                k,
-                p,
-                before,
-                after,
-            } = moves[c];
-            moved.clear();
-            moved.extend_from_slice(&t.waypoints_m);
-            moved[k] = p;
-            let last = t.num_segments() - 1;
-            if let Some(q) = before {
-                // Segment k - 1: new patch, cached previous.
-                let i = k - 1;
-                let prev = (i > 0).then(|| (cache.h(c, i - 1), cache.m(c, i - 1)));
-                push_segment(&mut batch, &moved, i, new_patch(q), prev);
+            let Move { lo, hi, job } = moves[c];
+            let patch_of = |i: usize| {
+                if (lo..hi).contains(&i) {
+                    new_patch(job + i - lo)
+                } else {
+                    (cache.h(c, i), cache.m(c, i))
+                }
+            };
+            for i in lo..(hi + 1).min(t.num_segments()) {
+                let prev = (i > 0).then(|| patch_of(i - 1));
+                push_segment(&mut batch, &cands[c], i, patch_of(i), prev);
                 owners.push((c, i));
             }
-            if let Some(q) = after {
-                // Segment k: new patch, previous new as well.
-                push_segment(&mut batch, &moved, k, new_patch(q), before.map(new_patch));
-                owners.push((c, k));
-                if k < last {
-                    // Segment k + 1: cached patch, new previous.
-                    let i = k + 1;
-                    push_segment(
-                        &mut batch,
-                        &moved,
-                        i,
-                        (cache.h(c, i), cache.m(c, i)),
-                        Some(new_patch(q)),
-                    );
-                    owners.push((c, i));
-                }
-            }
         }
+        let ts = std::time::Instant::now();
         let s = scorer.score(&batch);
+        score_s += ts.elapsed().as_secs_f64();
         evals += batch.len as u64;
         let mut at = 0;
         for c in 0..n {
-            let Move {
-                k,
-                p,
-                before,
-                after,
-            } = moves[c];
+            let Move { lo, hi, job } = moves[c];
             new_d.clear();
             new_d.extend_from_slice(&d[c]);
             while at < owners.len() && owners[at].0 == c {
@@ -434,23 +620,20 @@ pub fn run(
                 at += 1;
             }
             let t = &mut trajs[c];
-            let old = t.waypoints_m[k];
-            t.waypoints_m[k] = p;
+            std::mem::swap(&mut t.waypoints_m, &mut cands[c]);
             let new_e = energy_of(energy.energy(t), &new_d, targets[c]);
             proposed += 1;
             if mh_accept(new_e - e[c], temp, rng.random()) {
                 accepted += 1;
                 d[c].copy_from_slice(&new_d);
                 e[c] = new_e;
-                for (q, i) in [(before, k.wrapping_sub(1)), (after, k)] {
-                    if let Some(q) = q {
-                        let (h, m) = new_patch(q);
-                        cache.h[c][i * cells..(i + 1) * cells].copy_from_slice(h);
-                        cache.m[c][i * cells..(i + 1) * cells].copy_from_slice(m);
-                    }
+                for i in lo..hi {
+                    let (h, m) = new_patch(job + i - lo);
+                    cache.h[c][i * cells..(i + 1) * cells].copy_from_slice(h);
+                    cache.m[c][i * cells..(i + 1) * cells].copy_from_slice(m);
                 }
             } else {
-                t.waypoints_m[k] = old;
+                std::mem::swap(&mut t.waypoints_m, &mut cands[c]);
             }
         }
     }
@@ -477,6 +660,8 @@ pub fn run(
             infeasible,
             segment_evals: evals,
             seconds: t0.elapsed().as_secs_f64(),
+            patch_seconds: patch_s,
+            score_seconds: score_s,
         },
     })
 }

@@ -169,9 +169,11 @@ fn the_sampler_reaches_low_energy_on_a_synthetic_evaluator() {
     let mut rs = RandomFeasibleSampler::new(energy.clone(), SamplerConfig::default()).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     let init: Vec<_> = (0..64).map(|_| rs.sample(&mut rng).unwrap()).collect();
+    // The MH chain alone, from random feasible trajectories.
     let cfg = McmcConfig {
         chains: 64,
         iterations: 300,
+        init_candidates: 0,
         ..Default::default()
     };
     let scorer = ByLength;
@@ -200,6 +202,34 @@ fn the_sampler_reaches_low_energy_on_a_synthetic_evaluator() {
     )
     .unwrap();
     assert_eq!(again.trajectories, out.trajectories);
+
+    // The greedy start: feasible chains of the same shape that start closer
+    // to their targets than random ones.
+    let greedy = McmcConfig {
+        init_candidates: 32,
+        ..cfg.clone()
+    };
+    let g = sampler::run(
+        &energy,
+        &DescriptorConfig::default(),
+        &scorer,
+        &init,
+        &greedy,
+        5,
+    )
+    .unwrap();
+    assert!(
+        g.stats.initial_energy < 0.5 * s.initial_energy,
+        "{:?} vs {s:?}",
+        g.stats
+    );
+    assert!(g.stats.final_mismatch < 0.05, "{:?}", g.stats);
+    assert_eq!(g.stats.infeasible, 0);
+    assert!(
+        g.trajectories
+            .iter()
+            .all(|t| t.waypoints_m.len() == init[0].waypoints_m.len())
+    );
 
     // The sampler reuses the patches a move leaves alone; what it scored must
     // be what a full description of its final chains scores.

@@ -234,6 +234,15 @@ impl DescriptorBatch {
         }
     }
 
+    /// Empties the batch, keeping its storage.
+    pub fn clear(&mut self) {
+        self.len = 0;
+        for v in [&mut self.h_c, &mut self.m_c, &mut self.h_p, &mut self.m_p] {
+            v.clear();
+        }
+        self.yaw.clear();
+    }
+
     /// Resizes to `len` segments (contents unspecified until written).
     pub fn resize(&mut self, len: usize) {
         self.len = len;

@@ -95,7 +95,12 @@ fn run_curriculum(a: &CurriculumArgs) -> Result<()> {
         "evaluator accuracy          {:.4} (Bayes {:.4}, no-CVAE {:.4}; {} held-out segments)",
         r.evaluator_accuracy, r.bayes_accuracy, r.evaluator_accuracy_nocvae, r.test_segments
     );
-    println!("calibration error           {:.4}", r.calibration_error);
+    println!(
+        "calibration error           {:.4}; by capability {:.3?} (known answer as the scorer: {:.3?})",
+        r.calibration_error,
+        r.calibration_error_by_capability,
+        r.oracle_calibration_error_by_capability
+    );
     println!(
         "sampled segments            mean target {:.3}, predicted {:.3}, true failure {:.3} (label failure rate {:.3})",
         r.mean_target,
@@ -110,14 +115,23 @@ fn run_curriculum(a: &CurriculumArgs) -> Result<()> {
         "crossed height by capability {:?} m for {:?} m (random segments {:.3} m)",
         r.mean_crossed_height_by_capability, r.capabilities_m, r.random_crossed_height_m
     );
+    println!(
+        "abs height change by capability {:.3?} m (drops counted fully)",
+        r.mean_abs_height_change_by_capability
+    );
     println!("descriptors/s               {:.0}", r.descriptors_per_s);
     println!(
         "sampler segment evals/s     {:.0}",
         r.sampler_segment_evals_per_s
     );
     println!(
-        "update                      {:.2} s (refit {:.2} s, sampler {:.2} s), acceptance {:.3}",
-        r.update_seconds, r.fit_seconds, r.sampler_seconds, r.acceptance
+        "update                      {:.2} s (refit {:.2} s, sampler {:.2} s: MH patches {:.2} s, MH scoring {:.2} s), acceptance {:.3}",
+        r.update_seconds,
+        r.fit_seconds,
+        r.sampler_seconds,
+        r.sampler_patch_seconds,
+        r.sampler_score_seconds,
+        r.acceptance
     );
     if let Some(dir) = &a.figures {
         std::fs::create_dir_all(dir)
