@@ -97,6 +97,8 @@ pub struct CurriculumBench {
     pub fit_seconds: f64,
     /// Of which the sampler.
     pub sampler_seconds: f64,
+    /// Of the sampler, seconds of the greedy start.
+    pub sampler_construct_seconds: f64,
     /// Of the sampler's MH iterations, seconds sampling patches.
     pub sampler_patch_seconds: f64,
     /// Of the sampler's MH iterations, seconds scoring.
@@ -424,6 +426,7 @@ pub fn run(energy: &HardEnergy, cfg: &BenchConfig) -> Result<(CurriculumBench, V
                         sampled.stats.segment_evals as f64 / sampled.stats.seconds;
                     out.acceptance = sampled.stats.acceptance;
                     out.sampler_patch_seconds = sampled.stats.patch_seconds;
+                    out.sampler_construct_seconds = sampled.stats.construct_seconds;
                     out.sampler_score_seconds = sampled.stats.score_seconds;
                     out.update_seconds = out.fit_seconds + out.sampler_seconds;
                     // What the sampler reached against the truth (the gap

@@ -206,9 +206,11 @@ pub struct SamplerStats {
     pub segment_evals: u64,
     /// Seconds spent.
     pub seconds: f64,
-    /// Of which sampling patches from the map.
+    /// Of which the greedy start.
+    pub construct_seconds: f64,
+    /// Of which the MH iterations' sampling of patches from the map.
     pub patch_seconds: f64,
-    /// Of which scoring (the evaluator).
+    /// Of which the MH iterations' scoring (the evaluator).
     pub score_seconds: f64,
 }
 
@@ -504,8 +506,11 @@ pub fn run(
     }
     let targets: Vec<f32> = (0..n).map(|_| cfg.draw_target(&mut rng)).collect();
     let mut evals = 0u64;
+    let mut construct_s = 0.0;
     if cfg.init_candidates > 0 {
+        let tc = std::time::Instant::now();
         trajs = construct(energy, desc, scorer, &trajs, &targets, cfg, &mut rng);
+        construct_s = tc.elapsed().as_secs_f64();
         evals += (n * cfg.init_candidates) as u64
             * trajs.iter().map(|t| t.num_segments() as u64).sum::<u64>()
             / n.max(1) as u64;
@@ -660,8 +665,51 @@ pub fn run(
             infeasible,
             segment_evals: evals,
             seconds: t0.elapsed().as_secs_f64(),
+            construct_seconds: construct_s,
             patch_seconds: patch_s,
             score_seconds: score_s,
         },
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lengths(w: &[[f32; 2]]) -> Vec<f32> {
+        w.windows(2)
+            .map(|s| (s[1][0] - s[0][0]).hypot(s[1][1] - s[0][1]))
+            .collect()
+    }
+
+    #[test]
+    fn whole_trajectory_moves_keep_the_shape_and_waypoint_moves_change_one_point() {
+        let w = vec![[1.0, 1.0], [2.0, 1.5], [2.5, 2.7], [4.0, 3.0], [4.2, 4.5]];
+        let mut out = Vec::new();
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        for (t, r, whole) in [(1.0, 0.0, true), (0.0, 1.0, true), (0.0, 0.0, false)] {
+            let cfg = McmcConfig {
+                translate_prob: t,
+                rotate_prob: r,
+                ..Default::default()
+            };
+            for _ in 0..50 {
+                let (lo, hi) = propose(&w, &mut out, &cfg, 0.5, 0.5, &mut rng);
+                let moved: Vec<usize> = (0..w.len()).filter(|&i| out[i] != w[i]).collect();
+                if whole {
+                    assert_eq!((lo, hi), (0, w.len() - 1));
+                    for (a, b) in lengths(&w).iter().zip(lengths(&out)) {
+                        assert!((a - b).abs() < 1e-4, "{a} vs {b}");
+                    }
+                    assert!(moved.len() >= w.len() - 1, "{moved:?}");
+                } else {
+                    assert_eq!(moved.len(), 1, "{moved:?}");
+                    let k = moved[0];
+                    // The changed patches: the segments that end or start at k.
+                    assert_eq!(lo, k.saturating_sub(1));
+                    assert_eq!(hi, (k + 1).min(w.len() - 1));
+                }
+            }
+        }
+    }
 }

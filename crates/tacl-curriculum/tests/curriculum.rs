@@ -276,6 +276,22 @@ fn the_sampler_reaches_low_energy_on_a_synthetic_evaluator() {
         .to_string();
         assert!(e.contains("sampler.alpha"), "{e}");
     }
+    let bad = McmcConfig {
+        translate_prob: 0.9,
+        rotate_prob: 0.5,
+        ..Default::default()
+    };
+    let e = sampler::run(
+        &energy,
+        &DescriptorConfig::default(),
+        &scorer,
+        &init,
+        &bad,
+        5,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("sampler.translate_prob"), "{e}");
 }
 
 #[test]

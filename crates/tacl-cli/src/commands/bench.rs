@@ -125,10 +125,11 @@ fn run_curriculum(a: &CurriculumArgs) -> Result<()> {
         r.sampler_segment_evals_per_s
     );
     println!(
-        "update                      {:.2} s (refit {:.2} s, sampler {:.2} s: MH patches {:.2} s, MH scoring {:.2} s), acceptance {:.3}",
+        "update                      {:.2} s (refit {:.2} s, sampler {:.2} s: start {:.2} s, MH patches {:.2} s, MH scoring {:.2} s), acceptance {:.3}",
         r.update_seconds,
         r.fit_seconds,
         r.sampler_seconds,
+        r.sampler_construct_seconds,
         r.sampler_patch_seconds,
         r.sampler_score_seconds,
         r.acceptance
