@@ -444,6 +444,7 @@ pub fn write(cfg: &ExperimentConfig, layout: &Layout, runs: &[RunSpec]) -> Resul
              and the mean height range the sampled segments cross, update by update.\n"
         );
         let mut height_series = Vec::new();
+        let mut table = String::new();
         let mut diff_series = Vec::new();
         for r in &tacl_runs {
             let dir = layout.run_dir(&r.name);
@@ -465,6 +466,7 @@ pub fn write(cfg: &ExperimentConfig, layout: &Layout, runs: &[RunSpec]) -> Resul
             let _ = writeln!(md, "{}: {row}\n", r.name);
             let mut hp = Vec::new();
             let mut dp = Vec::new();
+            let _ = write!(table, "| {} |", r.name);
             for u in &updates {
                 let it = u.log["iteration"].as_u64().unwrap_or(0) as f64;
                 let segs: Vec<f32> = u
@@ -476,10 +478,16 @@ pub fn write(cfg: &ExperimentConfig, layout: &Layout, runs: &[RunSpec]) -> Resul
                             .map(|w| crossed_height_m(&terrain.map, w[0], w[1]))
                     })
                     .collect();
-                hp.push((
-                    it,
-                    segs.iter().map(|&h| f64::from(h)).sum::<f64>() / segs.len().max(1) as f64,
-                ));
+                let mean_h =
+                    segs.iter().map(|&h| f64::from(h)).sum::<f64>() / segs.len().max(1) as f64;
+                hp.push((it, mean_h));
+                let _ = write!(
+                    table,
+                    " {it:.0}: {mean_h:.3} m, d {:.2} |",
+                    u.log["mean_predicted_difficulty"]
+                        .as_f64()
+                        .unwrap_or(f64::NAN)
+                );
                 dp.push((
                     it,
                     u.log["mean_predicted_difficulty"]
@@ -487,6 +495,7 @@ pub fn write(cfg: &ExperimentConfig, layout: &Layout, runs: &[RunSpec]) -> Resul
                         .unwrap_or(f64::NAN),
                 ));
             }
+            let _ = writeln!(table);
             height_series.push(Series {
                 label: r.name.clone(),
                 points: hp,
@@ -516,6 +525,19 @@ pub fn write(cfg: &ExperimentConfig, layout: &Layout, runs: &[RunSpec]) -> Resul
             let _ = writeln!(
                 md,
                 "![height](figures/curriculum-height.png)\n\n![difficulty](figures/curriculum-difficulty.png)\n"
+            );
+            let cols = table
+                .lines()
+                .map(|l| l.matches('|').count().saturating_sub(2))
+                .max()
+                .unwrap_or(0);
+            let _ = writeln!(
+                md,
+                "Per update (iteration: mean height range crossed, mean predicted difficulty d):\n\n| run |{}\n|---|{}\n{table}",
+                (1..=cols)
+                    .map(|i| format!(" update {i} |"))
+                    .collect::<String>(),
+                "---|".repeat(cols)
             );
         }
     }
