@@ -93,6 +93,104 @@ fn pooled(reports: &[&EvalReport]) -> Rate {
     )
 }
 
+/// Bins of the height range crossed, m.
+const CROSSED_BINS_M: [f32; 7] = [0.0, 0.05, 0.1, 0.2, 0.3, 0.45, f32::INFINITY];
+
+fn crossed_bin(h: f32) -> usize {
+    CROSSED_BINS_M
+        .windows(2)
+        .position(|w| h >= w[0] && h < w[1])
+        .unwrap_or(CROSSED_BINS_M.len() - 2)
+}
+
+/// Where the policy fails and where the curriculum puts its tasks, from a
+/// run's last checkpoint: the failure rate of the labelled segments in the
+/// queues, and the share of the current task set's segments, by the height
+/// range they cross; two table rows, or nothing without a TACL state.
+fn frontier_rows(name: &str, run_dir: &Path, map: &HeightMap) -> String {
+    let nb = CROSSED_BINS_M.len() - 1;
+    let mut rows = String::new();
+    let Some((it, dir)) = tacl_train::checkpoint::Checkpoints::new(run_dir).latest() else {
+        return rows;
+    };
+    let Ok(text) = std::fs::read_to_string(dir.join("tasks").join("tacl_state.json")) else {
+        return rows;
+    };
+    let Ok(state) = serde_json::from_str::<serde_json::Value>(&text) else {
+        return rows;
+    };
+    {
+        let point = |v: &serde_json::Value| -> Option<[f32; 2]> {
+            Some([v.get(0)?.as_f64()? as f32, v.get(1)?.as_f64()? as f32])
+        };
+        let (mut fails, mut count) = (vec![0usize; nb], vec![0usize; nb]);
+        for l in state["labels"].as_array().into_iter().flatten() {
+            let (Some(a), Some(b), Some(f)) =
+                (point(&l[0]["start"]), point(&l[0]["end"]), l[1].as_bool())
+            else {
+                continue;
+            };
+            let k = crossed_bin(crossed_height_m(map, a, b));
+            count[k] += 1;
+            fails[k] += usize::from(f);
+        }
+        let mut tasks = vec![0usize; nb];
+        for t in state["tasks"].as_array().into_iter().flatten() {
+            let w: Vec<[f32; 2]> = t["waypoints_m"]
+                .as_array()
+                .into_iter()
+                .flatten()
+                .filter_map(point)
+                .collect();
+            for s in w.windows(2) {
+                tasks[crossed_bin(crossed_height_m(map, s[0], s[1]))] += 1;
+            }
+        }
+        let n_tasks = tasks.iter().sum::<usize>().max(1);
+        let _ = write!(rows, "| {name} labels, iteration {it} |");
+        for k in 0..nb {
+            if count[k] == 0 {
+                let _ = write!(rows, " - |");
+            } else {
+                let _ = write!(
+                    rows,
+                    " {:.0} % of {} |",
+                    100.0 * fails[k] as f64 / count[k] as f64,
+                    count[k]
+                );
+            }
+        }
+        let _ = write!(rows, "\n| {name} tasks, iteration {it} |");
+        for t in &tasks {
+            let _ = write!(rows, " {:.0} % |", 100.0 * *t as f64 / n_tasks as f64);
+        }
+        rows.push('\n');
+    }
+    rows
+}
+
+/// The table around [`frontier_rows`]' rows.
+fn frontier_table(rows: &str) -> String {
+    let nb = CROSSED_BINS_M.len() - 1;
+    let head: String = CROSSED_BINS_M
+        .windows(2)
+        .map(|w| {
+            if w[1].is_finite() {
+                format!(" {:.2}-{:.2} m |", w[0], w[1])
+            } else {
+                format!(" >= {:.2} m |", w[0])
+            }
+        })
+        .collect();
+    format!(
+        "Where the policy fails and where the curriculum puts its tasks, at each run's last \
+         checkpoint, by the height range a segment crosses: the failure rate of the labelled \
+         segments in the label queues (labels), and the share of the current task set's \
+         segments (tasks).\n\n| run |{head}\n|---|{}\n{rows}",
+        "---|".repeat(nb)
+    )
+}
+
 /// Height range crossed along a segment (max minus min of the map on its
 /// centre line, sampled every cell), m.
 pub fn crossed_height_m(map: &HeightMap, a: [f32; 2], b: [f32; 2]) -> f32 {
@@ -445,6 +543,7 @@ pub fn write(cfg: &ExperimentConfig, layout: &Layout, runs: &[RunSpec]) -> Resul
         );
         let mut height_series = Vec::new();
         let mut table = String::new();
+        let mut frontier = String::new();
         let mut diff_series = Vec::new();
         for r in &tacl_runs {
             let dir = layout.run_dir(&r.name);
@@ -454,6 +553,7 @@ pub fn write(cfg: &ExperimentConfig, layout: &Layout, runs: &[RunSpec]) -> Resul
                 continue;
             }
             let terrain = tacl_train::runner::load_terrain(&r.config)?;
+            frontier.push_str(&frontier_rows(&r.name, &dir, &terrain.map));
             let idx: Vec<usize> = spread(&(0..updates.len()).collect::<Vec<_>>(), 3);
             let mut row = String::new();
             for i in idx {
@@ -526,6 +626,9 @@ pub fn write(cfg: &ExperimentConfig, layout: &Layout, runs: &[RunSpec]) -> Resul
                 md,
                 "![height](figures/curriculum-height.png)\n\n![difficulty](figures/curriculum-difficulty.png)\n"
             );
+            if !frontier.is_empty() {
+                let _ = writeln!(md, "{}", frontier_table(&frontier));
+            }
             let cols = table
                 .lines()
                 .map(|l| l.matches('|').count().saturating_sub(2))
