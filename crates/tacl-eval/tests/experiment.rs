@@ -132,8 +132,14 @@ margin_m = 1.0"#
     assert!(report.contains("| tacl-nocvae |"), "{report}");
     // The curriculum's tables: per update, and labels / tasks by height.
     assert!(report.contains("| tacl-seed1 | "), "{report}");
-    assert!(report.contains("| tacl-seed1 labels, iteration 6 |"), "{report}");
-    assert!(report.contains("| tacl-seed1 tasks, iteration 6 |"), "{report}");
+    assert!(
+        report.contains("| tacl-seed1 labels, iteration 6 |"),
+        "{report}"
+    );
+    assert!(
+        report.contains("| tacl-seed1 tasks, iteration 6 |"),
+        "{report}"
+    );
     assert!(out.join("summary.json").is_file());
     // Checkpoints at 3 and 6 iterations, each evaluated with every protocol.
     let evals = out.join("evals/tacl-seed1");
