@@ -362,6 +362,7 @@ fn propose(
 /// length within the segment limits) for the chain's target, scored with the
 /// previous segment chosen; the first start is drawn uniformly over the map's
 /// feasible points. A chain with no feasible candidate keeps its fallback.
+/// Returns the trajectories and the number of candidate segments scored.
 fn construct(
     energy: &HardEnergy,
     desc: &DescriptorConfig,
@@ -370,7 +371,7 @@ fn construct(
     targets: &[f32],
     cfg: &McmcConfig,
     rng: &mut ChaCha8Rng,
-) -> Vec<Trajectory> {
+) -> (Vec<Trajectory>, u64) {
     let map = energy.map();
     let lim = energy.config().clone();
     let cells = desc.cells();
@@ -397,6 +398,7 @@ fn construct(
     let mut jobs: Vec<([f32; 2], [f32; 2])> = Vec::new();
     let mut owner: Vec<usize> = Vec::new();
     let mut batch = DescriptorBatch::new(cells);
+    let mut scored = 0u64;
     for step in 0..nseg {
         jobs.clear();
         owner.clear();
@@ -441,6 +443,7 @@ fn construct(
             }
         }
         let d = scorer.score(&batch);
+        scored += d.len() as u64;
         // The best candidate of every chain (the first on ties).
         let mut best: Vec<Option<(f32, usize)>> = vec![None; n];
         for (q, &c) in owner.iter().enumerate() {
@@ -469,7 +472,7 @@ fn construct(
             }
         }
     }
-    (0..n)
+    let trajs = (0..n)
         .map(|c| {
             if failed[c] || w[c].len() != fallback[c].waypoints_m.len() {
                 fallback[c].clone()
@@ -480,7 +483,8 @@ fn construct(
                 }
             }
         })
-        .collect()
+        .collect();
+    (trajs, scored)
 }
 
 /// Runs the chains, one per `cfg.chains`, from `init` (cycled if fewer), or
@@ -509,11 +513,10 @@ pub fn run(
     let mut construct_s = 0.0;
     if cfg.init_candidates > 0 {
         let tc = std::time::Instant::now();
-        trajs = construct(energy, desc, scorer, &trajs, &targets, cfg, &mut rng);
+        let scored;
+        (trajs, scored) = construct(energy, desc, scorer, &trajs, &targets, cfg, &mut rng);
         construct_s = tc.elapsed().as_secs_f64();
-        evals += (n * cfg.init_candidates) as u64
-            * trajs.iter().map(|t| t.num_segments() as u64).sum::<u64>()
-            / n.max(1) as u64;
+        evals += scored;
     }
     // Initial patches and difficulties: every segment of every chain.
     let jobs: Vec<([f32; 2], [f32; 2])> = trajs

@@ -257,13 +257,24 @@ fn the_sampler_reaches_low_energy_on_a_synthetic_evaluator() {
     }
     assert!(out.stats.acceptance > 0.0);
 
-    // Bad target intervals are named.
-    for (a, b) in [(0.5, 0.5), (0.8, 0.2), (-0.1, 0.5), (0.2, 1.5)] {
+    // Bad target intervals and move probabilities are named.
+    let intervals = [(0.5, 0.5), (0.8, 0.2), (-0.1, 0.5), (0.2, 1.5)].map(|(a, b)| {
         let bad = McmcConfig {
             alpha: a,
             beta: b,
             ..Default::default()
         };
+        (bad, "sampler.alpha")
+    });
+    let moves = McmcConfig {
+        translate_prob: 0.9,
+        rotate_prob: 0.5,
+        ..Default::default()
+    };
+    for (bad, field) in intervals
+        .into_iter()
+        .chain([(moves, "sampler.translate_prob")])
+    {
         let e = sampler::run(
             &energy,
             &DescriptorConfig::default(),
@@ -274,24 +285,8 @@ fn the_sampler_reaches_low_energy_on_a_synthetic_evaluator() {
         )
         .unwrap_err()
         .to_string();
-        assert!(e.contains("sampler.alpha"), "{e}");
+        assert!(e.contains(field), "{e}");
     }
-    let bad = McmcConfig {
-        translate_prob: 0.9,
-        rotate_prob: 0.5,
-        ..Default::default()
-    };
-    let e = sampler::run(
-        &energy,
-        &DescriptorConfig::default(),
-        &scorer,
-        &init,
-        &bad,
-        5,
-    )
-    .unwrap_err()
-    .to_string();
-    assert!(e.contains("sampler.translate_prob"), "{e}");
 }
 
 #[test]
