@@ -22,6 +22,9 @@ use crate::queues::BalancedQueues;
 use crate::sampler::{self, McmcConfig, Sampled};
 use crate::synthetic::CapabilityModel;
 
+/// Repetitions of the timed sampler run (the median is reported).
+pub const SAMPLER_TIMING_RUNS: usize = 5;
+
 /// Sizes of the benchmark.
 #[derive(Clone, Debug)]
 pub struct BenchConfig {
@@ -88,14 +91,19 @@ pub struct CurriculumBench {
     pub mean_abs_height_change_by_capability: Vec<f64>,
     /// Descriptors per second (batched, this machine's threads).
     pub descriptors_per_s: f64,
-    /// Segment evaluations (descriptor + score) per second inside the sampler.
+    /// Segment evaluations (descriptor + score) per second inside the sampler:
+    /// its evaluations over the median of `sampler_seconds_runs`.
     pub sampler_segment_evals_per_s: f64,
+    /// Wall seconds of the same sampler run (same seed, same result) repeated
+    /// [`SAMPLER_TIMING_RUNS`] times: a shared machine's timings scatter by a
+    /// third from one run to the next.
+    pub sampler_seconds_runs: Vec<f64>,
     /// Seconds of one full curriculum update at the default sizes (refit of
     /// the CVAE and evaluator on full queues, then the sampler).
     pub update_seconds: f64,
     /// Of which the refit.
     pub fit_seconds: f64,
-    /// Of which the sampler.
+    /// Of which the sampler (the median run).
     pub sampler_seconds: f64,
     /// Of the sampler, seconds of the greedy start.
     pub sampler_construct_seconds: f64,
@@ -421,9 +429,24 @@ pub fn run(energy: &HardEnergy, cfg: &BenchConfig) -> Result<(CurriculumBench, V
                 out.oracle_calibration_error_by_capability
                     .push(calibration_error(&calibration_bins(map, &model, &oracle)));
                 if ci == mid {
-                    out.sampler_seconds = sampled.stats.seconds;
+                    let mut runs = vec![sampled.stats.seconds];
+                    for _ in 1..SAMPLER_TIMING_RUNS {
+                        let again = sampler::run(
+                            energy,
+                            &cfg.descriptors,
+                            &ModelScorer(m.as_ref(), shift),
+                            &init_t,
+                            &cfg.sampler,
+                            cfg.seed + ci as u64,
+                        )?;
+                        runs.push(again.stats.seconds);
+                    }
+                    let mut sorted = runs.clone();
+                    sorted.sort_by(f64::total_cmp);
+                    out.sampler_seconds = sorted[sorted.len() / 2];
+                    out.sampler_seconds_runs = runs;
                     out.sampler_segment_evals_per_s =
-                        sampled.stats.segment_evals as f64 / sampled.stats.seconds;
+                        sampled.stats.segment_evals as f64 / out.sampler_seconds;
                     out.acceptance = sampled.stats.acceptance;
                     out.sampler_patch_seconds = sampled.stats.patch_seconds;
                     out.sampler_construct_seconds = sampled.stats.construct_seconds;

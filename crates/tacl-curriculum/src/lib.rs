@@ -12,6 +12,7 @@
 #![warn(missing_docs)]
 
 pub mod bench;
+mod cpu_forward;
 pub mod hcl;
 pub mod models;
 pub mod queues;

@@ -18,6 +18,7 @@ use tacl_descriptors::DescriptorBatch;
 use tacl_learn::tch::nn::{self, Module, OptimizerConfig};
 use tacl_learn::tch::{self, Device, Kind, Tensor};
 
+use crate::cpu_forward::{CpuForward, Linear};
 use crate::{CurriculumError, Result, config_err};
 
 /// Sizes and training settings of the models (open in the paper; named here).
@@ -198,6 +199,9 @@ pub struct CvaeEvaluator {
     eval: nn::Sequential,
     cfg: ModelConfig,
     cells: i64,
+    /// The prediction path on the CPU (none on other devices), rebuilt from
+    /// the weights after every change of them.
+    cpu: Option<CpuForward>,
 }
 
 impl CvaeEvaluator {
@@ -250,14 +254,76 @@ impl CvaeEvaluator {
                 1,
                 Default::default(),
             ));
-        Ok(Self {
+        let mut m = Self {
             vs,
             enc,
             dec,
             eval,
             cfg,
             cells: c,
-        })
+            cpu: None,
+        };
+        m.refresh_cpu();
+        Ok(m)
+    }
+
+    /// Rebuilds the CPU prediction path from the current weights.
+    fn refresh_cpu(&mut self) {
+        if self.vs.device() != Device::Cpu {
+            self.cpu = None;
+            return;
+        }
+        let vars = self.vs.variables();
+        let get = |name: &str| -> Vec<f32> {
+            vars.get(name)
+                .map(|t| Vec::<f32>::try_from(&t.flatten(0, -1)).unwrap_or_default())
+                .unwrap_or_default()
+        };
+        let w: Vec<Vec<f32>> = [
+            "cvae.enc0.weight",
+            "cvae.enc0.bias",
+            "cvae.enc1.weight",
+            "cvae.enc1.bias",
+            "evaluator.0.weight",
+            "evaluator.0.bias",
+            "evaluator.1.weight",
+            "evaluator.1.bias",
+        ]
+        .iter()
+        .map(|n| get(n))
+        .collect();
+        let lin = |i: usize| Linear {
+            weight: &w[2 * i],
+            bias: &w[2 * i + 1],
+        };
+        self.cpu = Some(CpuForward::new(
+            self.cells as usize,
+            lin(0),
+            lin(1),
+            lin(2),
+            lin(3),
+        ));
+    }
+
+    /// The libtorch prediction path (any device; the reference of the CPU
+    /// one).
+    pub fn predict_libtorch(&self, batch: &DescriptorBatch) -> Vec<f32> {
+        let mut out = Vec::with_capacity(batch.len);
+        let (x, cond) = inputs(batch, self.vs.device());
+        tch::no_grad(|| {
+            for s in (0..batch.len).step_by(PREDICT_CHUNK) {
+                let k = PREDICT_CHUNK.min(batch.len - s) as i64;
+                let (mu, _) = self.encode(&x.narrow(0, s as i64, k), &cond.narrow(0, s as i64, k));
+                let p = self
+                    .eval
+                    .forward(&mu)
+                    .sigmoid()
+                    .flatten(0, -1)
+                    .to_device(Device::Cpu);
+                out.extend(Vec::<f32>::try_from(&p).unwrap_or_default());
+            }
+        });
+        out
     }
 
     /// Encoder mean and log-variance.
@@ -344,26 +410,15 @@ impl DifficultyModel for CvaeEvaluator {
             last = loss.double_value(&[]);
         }
         stats.evaluator_loss = last;
+        self.refresh_cpu();
         stats
     }
 
     fn predict(&self, batch: &DescriptorBatch) -> Vec<f32> {
-        let mut out = Vec::with_capacity(batch.len);
-        let (x, cond) = inputs(batch, self.vs.device());
-        tch::no_grad(|| {
-            for s in (0..batch.len).step_by(PREDICT_CHUNK) {
-                let k = PREDICT_CHUNK.min(batch.len - s) as i64;
-                let (mu, _) = self.encode(&x.narrow(0, s as i64, k), &cond.narrow(0, s as i64, k));
-                let p = self
-                    .eval
-                    .forward(&mu)
-                    .sigmoid()
-                    .flatten(0, -1)
-                    .to_device(Device::Cpu);
-                out.extend(Vec::<f32>::try_from(&p).unwrap_or_default());
-            }
-        });
-        out
+        match &self.cpu {
+            Some(cpu) => cpu.predict(batch),
+            None => self.predict_libtorch(batch),
+        }
     }
 
     fn save(&self, path: &std::path::Path) -> Result<()> {
@@ -371,7 +426,11 @@ impl DifficultyModel for CvaeEvaluator {
     }
 
     fn load(&mut self, path: &std::path::Path) -> Result<()> {
-        load_vs(&mut self.vs, path)
+        // Refreshed even after an error: a failed load may have changed some
+        // of the weights, and both paths must keep predicting alike.
+        let r = load_vs(&mut self.vs, path);
+        self.refresh_cpu();
+        r
     }
 }
 

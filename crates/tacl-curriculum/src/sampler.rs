@@ -8,6 +8,7 @@
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use tacl_descriptors::{DescriptorBatch, DescriptorConfig, heading_rad, wrap_rad};
 use tacl_tasks::{HardEnergy, Trajectory};
@@ -204,6 +205,10 @@ pub struct SamplerStats {
     pub infeasible: usize,
     /// Segment evaluations (descriptor + score).
     pub segment_evals: u64,
+    /// Of which the greedy start's.
+    pub construct_evals: u64,
+    /// Patches sampled from the map (by the greedy start and the MH moves).
+    pub patches: u64,
     /// Seconds spent.
     pub seconds: f64,
     /// Of which the greedy start.
@@ -260,7 +265,6 @@ fn patches(
     h: &mut Vec<f32>,
     m: &mut Vec<f32>,
 ) {
-    use rayon::prelude::*;
     let c = desc.cells();
     h.resize(jobs.len() * c, 0.0);
     m.resize(jobs.len() * c, 0.0);
@@ -357,12 +361,26 @@ fn propose(
     }
 }
 
+/// Chains per batch of the greedy start.
+const CONSTRUCT_GROUP: usize = 128;
+
+/// The random stream of chain `c` at step `step` of the greedy start: its own
+/// generator, so that the candidates are drawn in parallel and the result
+/// does not depend on the thread count.
+fn chain_rng(base: u64, c: usize, step: usize) -> ChaCha8Rng {
+    let mut r = ChaCha8Rng::seed_from_u64(base);
+    r.set_stream(((c as u64) << 16) | step as u64);
+    r
+}
+
 /// Builds one trajectory per chain greedily: every next waypoint is the best
 /// of `cfg.init_candidates` random feasible candidates (uniform heading and
 /// length within the segment limits) for the chain's target, scored with the
 /// previous segment chosen; the first start is drawn uniformly over the map's
 /// feasible points. A chain with no feasible candidate keeps its fallback.
-/// Returns the trajectories and the number of candidate segments scored.
+/// Candidates, patches and the batch are made in parallel over chains; the
+/// scorer sees one batch per step. Returns the trajectories and the number of
+/// candidate segments scored.
 fn construct(
     energy: &HardEnergy,
     desc: &DescriptorConfig,
@@ -377,6 +395,7 @@ fn construct(
     let cells = desc.cells();
     let n = fallback.len();
     let k = cfg.init_candidates;
+    let base: u64 = rng.random();
     let ([x0, y0], [ex, ey]) = (map.origin_m(), map.extent_m());
     let (x1, y1) = (x0 + ex, y0 + ey);
     let feasible_point = |rng: &mut ChaCha8Rng| -> Option<[f32; 2]> {
@@ -394,69 +413,93 @@ fn construct(
         .map(Trajectory::num_segments)
         .max()
         .unwrap_or(0);
-    let (mut ph, mut pm) = (Vec::new(), Vec::new());
+    let mut slots: Vec<Option<([f32; 2], [f32; 2])>> = Vec::new();
+    let mut best: Vec<Option<(f32, usize)>> = Vec::new();
     let mut jobs: Vec<([f32; 2], [f32; 2])> = Vec::new();
     let mut owner: Vec<usize> = Vec::new();
     let mut batch = DescriptorBatch::new(cells);
     let mut scored = 0u64;
-    for step in 0..nseg {
+    // Chains go in groups, so that the batch (the group's candidates) stays
+    // a few megabytes, reused, rather than one fresh buffer for all chains.
+    for (step, group) in
+        (0..nseg).flat_map(|s| (0..n).step_by(CONSTRUCT_GROUP).map(move |g| (s, g)))
+    {
+        let chains = group..(group + CONSTRUCT_GROUP).min(n);
+        let active = |c: usize| !failed[c] && step < fallback[c].num_segments();
+        slots.resize(chains.len() * k, None);
+        slots
+            .par_chunks_mut(k.max(1))
+            .enumerate()
+            .for_each(|(local, slot)| {
+                let c = group + local;
+                slot.fill(None);
+                if !active(c) {
+                    return;
+                }
+                let mut rng = chain_rng(base, c, step);
+                for s in slot.iter_mut() {
+                    let start = match w[c].last() {
+                        Some(&p) => Some(p),
+                        None => feasible_point(&mut rng),
+                    };
+                    let Some(a) = start else { continue };
+                    *s = (0..20)
+                        .find_map(|_| {
+                            let h = rng.random_range(0.0..std::f32::consts::TAU);
+                            let l = rng.random_range(lim.min_segment_m..=lim.max_segment_m);
+                            let p = [a[0] + l * h.cos(), a[1] + l * h.sin()];
+                            (energy.waypoint(p) == 0.0).then_some(p)
+                        })
+                        .map(|b| (a, b));
+                }
+            });
         jobs.clear();
         owner.clear();
-        for c in 0..n {
-            if failed[c] || step >= fallback[c].num_segments() {
-                continue;
+        for (q, s) in slots.iter().enumerate() {
+            if let Some(j) = s {
+                jobs.push(*j);
+                owner.push(group + q / k);
             }
-            for _ in 0..k {
-                let start = match w[c].last() {
-                    Some(&p) => Some(p),
-                    None => feasible_point(rng),
-                };
-                let Some(a) = start else { continue };
-                let next = (0..20).find_map(|_| {
-                    let h = rng.random_range(0.0..std::f32::consts::TAU);
-                    let l = rng.random_range(lim.min_segment_m..=lim.max_segment_m);
-                    let p = [a[0] + l * h.cos(), a[1] + l * h.sin()];
-                    (energy.waypoint(p) == 0.0).then_some(p)
-                });
-                if let Some(b) = next {
-                    jobs.push((a, b));
-                    owner.push(c);
+        }
+        // The candidates' patches go straight into the batch; the previous
+        // patch (the chain's last choice) and the yaw beside them.
+        batch.resize(jobs.len());
+        patches(map, desc, &jobs, &mut batch.h_c, &mut batch.m_c);
+        batch
+            .h_p
+            .par_chunks_mut(cells)
+            .zip(batch.m_p.par_chunks_mut(cells))
+            .zip(batch.yaw.par_iter_mut())
+            .zip(owner.par_iter().zip(jobs.par_iter()))
+            .with_min_len(64)
+            .for_each(|(((hp, mp), yaw), (&c, &(a, b)))| {
+                if step == 0 {
+                    hp.fill(0.0);
+                    mp.fill(0.0);
+                    *yaw = 0.0;
+                } else {
+                    hp.copy_from_slice(&last_h[c * cells..(c + 1) * cells]);
+                    mp.copy_from_slice(&last_m[c * cells..(c + 1) * cells]);
+                    let prev = w[c][w[c].len() - 2];
+                    *yaw = wrap_rad(heading_rad(a, b) - heading_rad(prev, a));
                 }
-            }
-        }
-        patches(map, desc, &jobs, &mut ph, &mut pm);
-        batch.clear();
-        for (q, (&c, &(a, b))) in owner.iter().zip(&jobs).enumerate() {
-            let cur = (
-                &ph[q * cells..(q + 1) * cells],
-                &pm[q * cells..(q + 1) * cells],
-            );
-            if step == 0 {
-                push_segment(&mut batch, &[a, b], 0, cur, None);
-            } else {
-                let prev = w[c][w[c].len() - 2];
-                let lp = (
-                    &last_h[c * cells..(c + 1) * cells],
-                    &last_m[c * cells..(c + 1) * cells],
-                );
-                push_segment(&mut batch, &[prev, a, b], 1, cur, Some(lp));
-            }
-        }
+            });
         let d = scorer.score(&batch);
         scored += d.len() as u64;
         // The best candidate of every chain (the first on ties).
-        let mut best: Vec<Option<(f32, usize)>> = vec![None; n];
+        best.clear();
+        best.resize(chains.len(), None);
         for (q, &c) in owner.iter().enumerate() {
             let gap = (d[q] - targets[c]).abs();
-            if best[c].is_none_or(|(g, _)| gap < g) {
-                best[c] = Some((gap, q));
+            if best[c - group].is_none_or(|(g, _)| gap < g) {
+                best[c - group] = Some((gap, q));
             }
         }
-        for c in 0..n {
+        for c in chains {
             if failed[c] || step >= fallback[c].num_segments() {
                 continue;
             }
-            match best[c] {
+            match best[c - group] {
                 Some((_, q)) => {
                     let (a, b) = jobs[q];
                     if step == 0 {
@@ -464,9 +507,9 @@ fn construct(
                     }
                     w[c].push(b);
                     last_h[c * cells..(c + 1) * cells]
-                        .copy_from_slice(&ph[q * cells..(q + 1) * cells]);
+                        .copy_from_slice(&batch.h_c[q * cells..(q + 1) * cells]);
                     last_m[c * cells..(c + 1) * cells]
-                        .copy_from_slice(&pm[q * cells..(q + 1) * cells]);
+                        .copy_from_slice(&batch.m_c[q * cells..(q + 1) * cells]);
                 }
                 None => failed[c] = true,
             }
@@ -510,6 +553,7 @@ pub fn run(
     }
     let targets: Vec<f32> = (0..n).map(|_| cfg.draw_target(&mut rng)).collect();
     let mut evals = 0u64;
+    let mut n_patches = 0u64;
     let mut construct_s = 0.0;
     if cfg.init_candidates > 0 {
         let tc = std::time::Instant::now();
@@ -517,6 +561,8 @@ pub fn run(
         (trajs, scored) = construct(energy, desc, scorer, &trajs, &targets, cfg, &mut rng);
         construct_s = tc.elapsed().as_secs_f64();
         evals += scored;
+        // Every candidate scored is one patch sampled.
+        n_patches += scored;
     }
     // Initial patches and difficulties: every segment of every chain.
     let jobs: Vec<([f32; 2], [f32; 2])> = trajs
@@ -524,7 +570,9 @@ pub fn run(
         .flat_map(|t| t.waypoints_m.windows(2).map(|w| (w[0], w[1])))
         .collect();
     let (mut ph, mut pm) = (Vec::new(), Vec::new());
+    let construct_evals = evals;
     patches(map, desc, &jobs, &mut ph, &mut pm);
+    n_patches += jobs.len() as u64;
     let mut cache = PatchCache {
         cells,
         h: Vec::with_capacity(n),
@@ -565,85 +613,148 @@ pub fn run(
     let (mut proposed, mut accepted) = (0u64, 0u64);
     let (mut patch_s, mut score_s) = (0.0f64, 0.0f64);
     let j_max = cfg.iterations.max(2) - 1;
-    let mut moves: Vec<Move> = Vec::with_capacity(n);
+    let mut moves: Vec<Move> = vec![
+        Move {
+            lo: 0,
+            hi: 0,
+            job: 0
+        };
+        n
+    ];
+    let mut first_row = vec![0usize; n + 1];
+    let mut old_d: Vec<Vec<f32>> = d.iter().map(|x| Vec::with_capacity(x.len() + 1)).collect();
+    let base: u64 = rng.random();
+    let mut rngs: Vec<ChaCha8Rng> = (0..n)
+        .map(|c| {
+            let mut r = ChaCha8Rng::seed_from_u64(base);
+            r.set_stream(c as u64);
+            r
+        })
+        .collect();
     let mut jobs: Vec<([f32; 2], [f32; 2])> = Vec::with_capacity(2 * n);
     let mut owners: Vec<(usize, usize)> = Vec::with_capacity(3 * n);
     let mut cands: Vec<Vec<[f32; 2]>> = trajs.iter().map(|t| t.waypoints_m.clone()).collect();
-    let mut new_d: Vec<f32> = Vec::new();
     for j in 0..cfg.iterations {
         let f = j as f64 / j_max as f64;
         let decay = (cfg.proposal_std_final_m / cfg.proposal_std_m).powf(f as f32);
         let sigma = cfg.proposal_std_m * decay;
         let rot_std = cfg.rotation_std_rad * decay;
         let temp = cfg.temperature * (cfg.temperature_final / cfg.temperature).powf(f);
-        moves.clear();
-        jobs.clear();
-        for (t, cand) in trajs.iter().zip(cands.iter_mut()) {
-            let (lo, hi) = propose(&t.waypoints_m, cand, cfg, sigma, rot_std, &mut rng);
-            moves.push(Move {
-                lo,
-                hi,
-                job: jobs.len(),
+        // Proposals in parallel, each chain on its own random stream.
+        trajs
+            .par_iter()
+            .zip(cands.par_iter_mut())
+            .zip(rngs.par_iter_mut())
+            .zip(moves.par_iter_mut())
+            .for_each(|(((t, cand), rng), mv)| {
+                let (lo, hi) = propose(&t.waypoints_m, cand, cfg, sigma, rot_std, rng);
+                *mv = Move { lo, hi, job: 0 };
             });
-            jobs.extend((lo..hi).map(|i| (cand[i], cand[i + 1])));
+        jobs.clear();
+        for (mv, cand) in moves.iter_mut().zip(&cands) {
+            mv.job = jobs.len();
+            jobs.extend((mv.lo..mv.hi).map(|i| (cand[i], cand[i + 1])));
         }
         let tp = std::time::Instant::now();
         patches(map, desc, &jobs, &mut ph, &mut pm);
         patch_s += tp.elapsed().as_secs_f64();
+        n_patches += jobs.len() as u64;
         let new_patch = |q: usize| {
             (
                 &ph[q * cells..(q + 1) * cells],
                 &pm[q * cells..(q + 1) * cells],
             )
         };
-        // The changed segments of every chain, in one batch.
-        batch.clear();
+        // The changed segments of every chain, in one batch, filled in
+        // parallel.
         owners.clear();
         for (c, t) in trajs.iter().enumerate() {
-            let Move { lo, hi, job } = moves[c];
-            let patch_of = |i: usize| {
-                if (lo..hi).contains(&i) {
-                    new_patch(job + i - lo)
-                } else {
-                    (cache.h(c, i), cache.m(c, i))
-                }
-            };
-            for i in lo..(hi + 1).min(t.num_segments()) {
-                let prev = (i > 0).then(|| patch_of(i - 1));
-                push_segment(&mut batch, &cands[c], i, patch_of(i), prev);
-                owners.push((c, i));
-            }
+            let Move { lo, hi, .. } = moves[c];
+            first_row[c] = owners.len();
+            owners.extend((lo..(hi + 1).min(t.num_segments())).map(|i| (c, i)));
+        }
+        first_row[n] = owners.len();
+        batch.resize(owners.len());
+        {
+            let (cache, cands, moves) = (&cache, &cands, &moves);
+            batch
+                .h_c
+                .par_chunks_mut(cells)
+                .zip(batch.m_c.par_chunks_mut(cells))
+                .zip(batch.h_p.par_chunks_mut(cells))
+                .zip(batch.m_p.par_chunks_mut(cells))
+                .zip(batch.yaw.par_iter_mut())
+                .zip(owners.par_iter())
+                .with_min_len(64)
+                .for_each(|(((((hc, mc), hp), mp), yaw), &(c, i))| {
+                    let Move { lo, hi, job } = moves[c];
+                    let patch_of = |i: usize| {
+                        if (lo..hi).contains(&i) {
+                            new_patch(job + i - lo)
+                        } else {
+                            (cache.h(c, i), cache.m(c, i))
+                        }
+                    };
+                    let (h, m) = patch_of(i);
+                    hc.copy_from_slice(h);
+                    mc.copy_from_slice(m);
+                    if i > 0 {
+                        let (h, m) = patch_of(i - 1);
+                        hp.copy_from_slice(h);
+                        mp.copy_from_slice(m);
+                        let w = &cands[c];
+                        *yaw = wrap_rad(heading_rad(w[i], w[i + 1]) - heading_rad(w[i - 1], w[i]));
+                    } else {
+                        hp.fill(0.0);
+                        mp.fill(0.0);
+                        *yaw = 0.0;
+                    }
+                });
         }
         let ts = std::time::Instant::now();
         let s = scorer.score(&batch);
         score_s += ts.elapsed().as_secs_f64();
         evals += batch.len as u64;
-        let mut at = 0;
-        for c in 0..n {
-            let Move { lo, hi, job } = moves[c];
-            new_d.clear();
-            new_d.extend_from_slice(&d[c]);
-            while at < owners.len() && owners[at].0 == c {
-                new_d[owners[at].1] = s[at];
-                at += 1;
-            }
-            let t = &mut trajs[c];
-            std::mem::swap(&mut t.waypoints_m, &mut cands[c]);
-            let new_e = energy_of(energy.energy(t), &new_d, targets[c]);
-            proposed += 1;
-            if mh_accept(new_e - e[c], temp, rng.random()) {
-                accepted += 1;
-                d[c].copy_from_slice(&new_d);
-                e[c] = new_e;
-                for i in lo..hi {
-                    let (h, m) = new_patch(job + i - lo);
-                    cache.h[c][i * cells..(i + 1) * cells].copy_from_slice(h);
-                    cache.m[c][i * cells..(i + 1) * cells].copy_from_slice(m);
+        // Every chain's MH step in parallel: its scores are the batch rows
+        // first_row[c]..first_row[c + 1], written into its difficulties and
+        // taken back on a rejection.
+        let (owners, first_row, moves) = (&owners, &first_row, &moves);
+        accepted += trajs
+            .par_iter_mut()
+            .zip(cands.par_iter_mut())
+            .zip(rngs.par_iter_mut())
+            .zip(d.par_iter_mut().zip(old_d.par_iter_mut()))
+            .zip(e.par_iter_mut())
+            .zip(cache.h.par_iter_mut().zip(cache.m.par_iter_mut()))
+            .enumerate()
+            .map(|(c, (((((t, cand), rng), (dc, old)), ec), (ch, cm)))| {
+                let Move { lo, hi, job } = moves[c];
+                let rows = first_row[c]..first_row[c + 1];
+                old.clear();
+                for r in rows.clone() {
+                    old.push(dc[owners[r].1]);
+                    dc[owners[r].1] = s[r];
                 }
-            } else {
-                std::mem::swap(&mut t.waypoints_m, &mut cands[c]);
-            }
-        }
+                std::mem::swap(&mut t.waypoints_m, cand);
+                let new_e = energy_of(energy.energy(t), dc, targets[c]);
+                if mh_accept(new_e - *ec, temp, rng.random()) {
+                    *ec = new_e;
+                    for i in lo..hi {
+                        let (h, m) = new_patch(job + i - lo);
+                        ch[i * cells..(i + 1) * cells].copy_from_slice(h);
+                        cm[i * cells..(i + 1) * cells].copy_from_slice(m);
+                    }
+                    1u64
+                } else {
+                    std::mem::swap(&mut t.waypoints_m, cand);
+                    for (r, &v) in rows.zip(old.iter()) {
+                        dc[owners[r].1] = v;
+                    }
+                    0
+                }
+            })
+            .sum::<u64>();
+        proposed += n as u64;
     }
     let final_energy = e.iter().sum::<f64>() / n as f64;
     let final_mismatch = (0..n)
@@ -667,6 +778,8 @@ pub fn run(
             final_mismatch,
             infeasible,
             segment_evals: evals,
+            construct_evals,
+            patches: n_patches,
             seconds: t0.elapsed().as_secs_f64(),
             construct_seconds: construct_s,
             patch_seconds: patch_s,

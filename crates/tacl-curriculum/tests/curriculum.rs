@@ -230,6 +230,40 @@ fn the_sampler_reaches_low_energy_on_a_synthetic_evaluator() {
             .iter()
             .all(|t| t.waypoints_m.len() == init[0].waypoints_m.len())
     );
+    // Each chain draws from its own stream: one thread gives the same chains
+    // as several.
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap()
+        .install(|| {
+            sampler::run(
+                &energy,
+                &DescriptorConfig::default(),
+                &scorer,
+                &init,
+                &greedy,
+                5,
+            )
+        })
+        .unwrap();
+    let three = rayon::ThreadPoolBuilder::new()
+        .num_threads(3)
+        .build()
+        .unwrap()
+        .install(|| {
+            sampler::run(
+                &energy,
+                &DescriptorConfig::default(),
+                &scorer,
+                &init,
+                &greedy,
+                5,
+            )
+        })
+        .unwrap();
+    assert_eq!(one.trajectories, g.trajectories);
+    assert_eq!(three.trajectories, g.trajectories);
 
     // The sampler reuses the patches a move leaves alone; what it scored must
     // be what a full description of its final chains scores.
@@ -325,4 +359,74 @@ fn model_weights_round_trip_and_the_wrong_shape_is_refused() {
     let st = other.fit(&b, &y, &mut rng);
     assert_eq!(st.samples, 8);
     assert_eq!(other.predict(&b).len(), 8);
+}
+
+/// The CPU prediction path (factorised first layer, mask tables, previous
+/// patches projected once per run) against the libtorch forward pass, on
+/// descriptors of a rough map (prefix masks, first segments with flat
+/// previous patches), runs of repeated previous patches, and masks that are
+/// not prefixes (the exact per-cell path).
+#[test]
+fn the_cpu_prediction_matches_libtorch() {
+    use rand::Rng;
+    let d = DescriptorConfig::default();
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let (nx, ny) = (160, 120);
+    let heights: Vec<f32> = (0..nx * ny).map(|_| rng.random_range(-0.3..0.3)).collect();
+    let map = HeightMap::new("rough", nx, ny, 0.05, [0.0, 0.0], heights).unwrap();
+    let mut segs = Vec::new();
+    for _ in 0..700 {
+        let p = |rng: &mut ChaCha8Rng| [rng.random_range(0.5..7.5), rng.random_range(0.5..5.5)];
+        let (a, b) = (p(&mut rng), p(&mut rng));
+        let prev = rng.random_bool(0.7).then(|| p(&mut rng));
+        segs.push(SegmentRef {
+            prev,
+            start: a,
+            end: b,
+        });
+    }
+    segs[256].prev = Some([4.0, 3.0]);
+    let mut b = DescriptorBatch::new(d.cells());
+    describe(&map, &d, &segs, &mut b);
+    let c = d.cells();
+    // Runs of one previous patch (the greedy start's candidates), enough of
+    // them in one 256-row chunk for it to project each distinct patch once;
+    // the other chunks project theirs in place.
+    let src = b.h_p[256 * c..257 * c].to_vec();
+    assert!(src.iter().any(|&v| v != 0.0));
+    for i in 256..450 {
+        b.h_p[i * c..(i + 1) * c].copy_from_slice(&src);
+        b.m_p[i * c..(i + 1) * c].fill(1.0);
+    }
+    // Masks of any shape.
+    for i in 500..560 {
+        for v in &mut b.m_c[i * c..(i + 1) * c] {
+            *v = rng.random_range(0.0..1.0);
+        }
+        b.m_p[i * c + 7] = 0.5;
+    }
+    tacl_learn::tch::manual_seed(4);
+    let mut m = CvaeEvaluator::new(
+        c,
+        ModelConfig {
+            epochs: 2,
+            ..Default::default()
+        },
+        Device::Cpu,
+    )
+    .unwrap();
+    let y: Vec<f32> = (0..b.len).map(|i| (i % 3 == 0) as u8 as f32).collect();
+    m.fit(&b, &y, &mut rng);
+    let (fast, reference) = (m.predict(&b), m.predict_libtorch(&b));
+    assert_eq!(fast.len(), b.len);
+    let worst = fast
+        .iter()
+        .zip(&reference)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0f32, f32::max);
+    assert!(worst < 1e-5, "largest difference {worst}");
+    // The predictions are not all alike (the comparison means something).
+    let spread = reference.iter().fold(0.0f32, |a, &x| a.max(x))
+        - reference.iter().fold(1.0f32, |a, &x| a.min(x));
+    assert!(spread > 0.01, "spread {spread}");
 }

@@ -158,15 +158,42 @@ pub fn patch(
     // Left of the direction of travel.
     let (vx, vy) = (-uy, ux);
     let half = (cfg.cols as f32 - 1.0) / 2.0;
+    // Grid coordinates are affine in (row, column): one step along and one
+    // across, in cells.
+    let inv = 1.0 / map.cell_m();
+    let (gx0, gy0) = map.grid_coords(a[0], a[1]);
+    let (rx, ry) = (ux * cfg.row_step_m * inv, uy * cfg.row_step_m * inv);
+    let (cx, cy) = (vx * cfg.col_step_m * inv, vy * cfg.col_step_m * inv);
+    let at = |r: usize, c: usize| {
+        let (along, across) = (r as f32 + 0.5, c as f32 - half);
+        (
+            gx0 + along * rx + across * cx,
+            gy0 + along * ry + across * cy,
+        )
+    };
+    // A row's two ends bound it; with a margin for rounding, a row inside the
+    // grid needs no clamping (the common case, and the sampler's hot path).
+    let (nx, ny) = (map.nx(), map.ny());
+    let heights = map.heights_m();
+    let inside = |(x, y): (f32, f32)| {
+        x >= 0.01 && y >= 0.01 && x <= nx as f32 - 1.01 && y <= ny as f32 - 1.01
+    };
+    // The fast path's indices are 32-bit.
+    let fast = nx >= 2 && ny >= 2 && heights.len() < i32::MAX as usize;
     for r in 0..cfg.rows {
         let along = (r as f32 + 0.5) * cfg.row_step_m;
-        let inside = if along <= len { 1.0 } else { 0.0 };
-        let (cx, cy) = (a[0] + ux * along, a[1] + uy * along);
-        for c in 0..cfg.cols {
-            let across = (c as f32 - half) * cfg.col_step_m;
-            let k = r * cfg.cols + c;
-            h[k] = map.sample_bilinear(cx + vx * across, cy + vy * across);
-            m[k] = inside;
+        let within = if along <= len { 1.0 } else { 0.0 };
+        let row_h = &mut h[r * cfg.cols..(r + 1) * cfg.cols];
+        m[r * cfg.cols..(r + 1) * cfg.cols].fill(within);
+        if fast && inside(at(r, 0)) && inside(at(r, cfg.cols - 1)) {
+            let start = at(r, 0);
+            patch_row(heights, nx, start, (cx, cy), row_h);
+        } else {
+            let (px, py) = (a[0] + ux * along, a[1] + uy * along);
+            for (c, out) in row_h.iter_mut().enumerate() {
+                let across = (c as f32 - half) * cfg.col_step_m;
+                *out = map.sample_bilinear(px + vx * across, py + vy * across);
+            }
         }
     }
     let c0 = (cfg.cols - cfg.ref_cols) / 2;
@@ -179,6 +206,88 @@ pub fn patch(
     let reference = s / (cfg.ref_rows * cfg.ref_cols) as f32;
     for v in h.iter_mut() {
         *v -= reference;
+    }
+}
+
+/// One row of a patch inside the grid: sample `c` at grid coordinates
+/// `(x0 + c cx, y0 + c cy)`, every one of them (the caller's corner test) in
+/// `[0, nx - 1) x [0, ny - 1)` with `heights.len() < 2^31`.
+#[inline]
+fn patch_row(
+    heights: &[f32],
+    nx: usize,
+    (x0, y0): (f32, f32),
+    (cx, cy): (f32, f32),
+    out: &mut [f32],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: AVX2 is present; the coordinates are in range (above).
+        unsafe { patch_row_avx2(heights, nx, (x0, y0), (cx, cy), out) };
+        return;
+    }
+    for (c, o) in out.iter_mut().enumerate() {
+        let (x, y) = (x0 + c as f32 * cx, y0 + c as f32 * cy);
+        let (ix, iy) = (x as usize, y as usize);
+        let (fx, fy) = (x - ix as f32, y - iy as f32);
+        let i0 = iy * nx + ix;
+        let (h00, h01) = (heights[i0], heights[i0 + 1]);
+        let (h10, h11) = (heights[i0 + nx], heights[i0 + nx + 1]);
+        let bottom = h00 + fx * (h01 - h00);
+        let top = h10 + fx * (h11 - h10);
+        *o = bottom + fy * (top - bottom);
+    }
+}
+
+/// [`patch_row`] eight samples at a time with AVX2: the four corners of
+/// eight samples in four gathers (the scalar loads were the largest cost of a
+/// patch, and the sampler takes a few hundred thousand patches an update).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn patch_row_avx2(
+    heights: &[f32],
+    nx: usize,
+    (x0, y0): (f32, f32),
+    (cx, cy): (f32, f32),
+    out: &mut [f32],
+) {
+    use std::arch::x86_64::*;
+    let base = heights.as_ptr();
+    let last = out.len() as i32 - 1;
+    for (b, block) in out.chunks_mut(8).enumerate() {
+        // SAFETY (block): lanes past the row's end repeat its last sample, so
+        // every gathered index is one of the row's, below heights.len() by
+        // the caller's guarantee; the stores stay within `block`.
+        unsafe {
+            let lane = _mm256_add_epi32(
+                _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7),
+                _mm256_set1_epi32(8 * b as i32),
+            );
+            let c = _mm256_cvtepi32_ps(_mm256_min_epi32(lane, _mm256_set1_epi32(last)));
+            let x = _mm256_add_ps(_mm256_set1_ps(x0), _mm256_mul_ps(c, _mm256_set1_ps(cx)));
+            let y = _mm256_add_ps(_mm256_set1_ps(y0), _mm256_mul_ps(c, _mm256_set1_ps(cy)));
+            // Truncation is the floor for the non-negative coordinates.
+            let (ix, iy) = (_mm256_cvttps_epi32(x), _mm256_cvttps_epi32(y));
+            let fx = _mm256_sub_ps(x, _mm256_cvtepi32_ps(ix));
+            let fy = _mm256_sub_ps(y, _mm256_cvtepi32_ps(iy));
+            let i00 = _mm256_add_epi32(_mm256_mullo_epi32(iy, _mm256_set1_epi32(nx as i32)), ix);
+            let i10 = _mm256_add_epi32(i00, _mm256_set1_epi32(nx as i32));
+            let one = _mm256_set1_epi32(1);
+            let h00 = _mm256_i32gather_ps::<4>(base, i00);
+            let h01 = _mm256_i32gather_ps::<4>(base, _mm256_add_epi32(i00, one));
+            let h10 = _mm256_i32gather_ps::<4>(base, i10);
+            let h11 = _mm256_i32gather_ps::<4>(base, _mm256_add_epi32(i10, one));
+            let bottom = _mm256_add_ps(h00, _mm256_mul_ps(fx, _mm256_sub_ps(h01, h00)));
+            let top = _mm256_add_ps(h10, _mm256_mul_ps(fx, _mm256_sub_ps(h11, h10)));
+            let v = _mm256_add_ps(bottom, _mm256_mul_ps(fy, _mm256_sub_ps(top, bottom)));
+            if block.len() == 8 {
+                _mm256_storeu_ps(block.as_mut_ptr(), v);
+            } else {
+                let mut tmp = [0.0f32; 8];
+                _mm256_storeu_ps(tmp.as_mut_ptr(), v);
+                block.copy_from_slice(&tmp[..block.len()]);
+            }
+        }
     }
 }
 

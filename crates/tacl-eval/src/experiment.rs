@@ -26,7 +26,12 @@ pub struct ExperimentConfig {
     /// Environment steps of every run: the equal budget. Range [1, 10^13].
     pub env_steps: u64,
     /// Checkpoints at multiples of this many iterations are evaluated (also
-    /// the runs' `runner.save_interval`). Range [1, 10^6].
+    /// the runs' `runner.save_interval`, so a run killed between two of them
+    /// redoes up to this many iterations). Not saved more often: the runner
+    /// restarts every environment at each checkpoint, which is what makes a
+    /// resumed run equal an uninterrupted one, and restarts every few
+    /// iterations would cut most episodes short (a tiny experiment saving
+    /// every iteration made no curriculum update at all). Range [1, 10^6].
     pub eval_every_iterations: u64,
     /// Protocols run on every evaluated checkpoint.
     pub protocols: Vec<Protocol>,

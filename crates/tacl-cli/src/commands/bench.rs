@@ -121,8 +121,10 @@ fn run_curriculum(a: &CurriculumArgs) -> Result<()> {
     );
     println!("descriptors/s               {:.0}", r.descriptors_per_s);
     println!(
-        "sampler segment evals/s     {:.0}",
-        r.sampler_segment_evals_per_s
+        "sampler segment evals/s     {:.0} (median of {} runs of {:.3?} s)",
+        r.sampler_segment_evals_per_s,
+        r.sampler_seconds_runs.len(),
+        r.sampler_seconds_runs
     );
     println!(
         "update                      {:.2} s (refit {:.2} s, sampler {:.2} s: start {:.2} s, MH patches {:.2} s, MH scoring {:.2} s), acceptance {:.3}",
