@@ -395,14 +395,17 @@ pub fn run(energy: &HardEnergy, cfg: &BenchConfig) -> Result<(CurriculumBench, V
                     out.evaluator_accuracy_nocvae = acc;
                 }
             }
-            let sampled = sampler::run(
-                energy,
-                &cfg.descriptors,
-                &ModelScorer(m.as_ref(), shift),
-                &init_t,
-                &cfg.sampler,
-                cfg.seed + ci as u64,
-            )?;
+            let sample = || {
+                sampler::run(
+                    energy,
+                    &cfg.descriptors,
+                    &ModelScorer(m.as_ref(), shift),
+                    &init_t,
+                    &cfg.sampler,
+                    cfg.seed + ci as u64,
+                )
+            };
+            let sampled = sample()?;
             if kind == "cvae" {
                 let segs = segments_of(&sampled.trajectories);
                 let mean_h = |w: f32| {
@@ -431,15 +434,7 @@ pub fn run(energy: &HardEnergy, cfg: &BenchConfig) -> Result<(CurriculumBench, V
                 if ci == mid {
                     let mut runs = vec![sampled.stats.seconds];
                     for _ in 1..SAMPLER_TIMING_RUNS {
-                        let again = sampler::run(
-                            energy,
-                            &cfg.descriptors,
-                            &ModelScorer(m.as_ref(), shift),
-                            &init_t,
-                            &cfg.sampler,
-                            cfg.seed + ci as u64,
-                        )?;
-                        runs.push(again.stats.seconds);
+                        runs.push(sample()?.stats.seconds);
                     }
                     let mut sorted = runs.clone();
                     sorted.sort_by(f64::total_cmp);

@@ -232,38 +232,24 @@ fn the_sampler_reaches_low_energy_on_a_synthetic_evaluator() {
     );
     // Each chain draws from its own stream: one thread gives the same chains
     // as several.
-    let one = rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .build()
-        .unwrap()
-        .install(|| {
-            sampler::run(
-                &energy,
-                &DescriptorConfig::default(),
-                &scorer,
-                &init,
-                &greedy,
-                5,
-            )
-        })
-        .unwrap();
-    let three = rayon::ThreadPoolBuilder::new()
-        .num_threads(3)
-        .build()
-        .unwrap()
-        .install(|| {
-            sampler::run(
-                &energy,
-                &DescriptorConfig::default(),
-                &scorer,
-                &init,
-                &greedy,
-                5,
-            )
-        })
-        .unwrap();
-    assert_eq!(one.trajectories, g.trajectories);
-    assert_eq!(three.trajectories, g.trajectories);
+    for threads in [1, 3] {
+        let other = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| {
+                sampler::run(
+                    &energy,
+                    &DescriptorConfig::default(),
+                    &scorer,
+                    &init,
+                    &greedy,
+                    5,
+                )
+            })
+            .unwrap();
+        assert_eq!(other.trajectories, g.trajectories, "{threads} threads");
+    }
 
     // The sampler reuses the patches a move leaves alone; what it scored must
     // be what a full description of its final chains scores.
