@@ -56,6 +56,9 @@ pub struct GroupRate {
     pub height_m: Option<f32>,
     /// Approach direction, degrees, where the group has one.
     pub direction_deg: Option<f32>,
+    /// Difficulty level (hcl-levels), where the group has one.
+    #[serde(default)]
+    pub level: Option<usize>,
     /// Success in the group.
     pub success: Rate,
     /// Mean fraction of waypoints reached.
@@ -81,10 +84,11 @@ pub struct EvalReport {
     pub mean_completion: f64,
     /// Fraction of trials that ended in a fall.
     pub fall_rate: f64,
-    /// Per group: platform (map-a-climb), family (hcl-max), height and
-    /// direction (approach).
+    /// Per group: platform (map-a-climb), family (hcl-max), family and level
+    /// (hcl-levels), height and direction (approach).
     pub groups: Vec<GroupRate>,
-    /// Per height bin (map-a-climb) or height (approach).
+    /// Per height bin (map-a-climb), height (approach) or level over every
+    /// family (hcl-levels).
     pub by_height: Vec<GroupRate>,
     /// Mean over the groups' rates (hcl-max: the paper's mean over families).
     pub mean_group_success: f64,
@@ -134,7 +138,7 @@ pub fn build_trials(
             );
             (terrain.map.clone(), t)
         }
-        Protocol::HclMax => {
+        Protocol::HclMax | Protocol::HclLevels => {
             if terrain.hcl.is_none() {
                 return Err(mismatch(format!(
                     "needs a run on map-hcl; this run trains on {}",
@@ -148,7 +152,11 @@ pub fn build_trials(
                 ..cfg.map.map_hcl.clone()
             };
             let h = hcl::generate(&hc, &cfg.map.traversability, seed)?;
-            let t = protocol::hcl_max(&h.trajectories, pc);
+            let t = if protocol == Protocol::HclMax {
+                protocol::hcl_max(&h.trajectories, pc)
+            } else {
+                protocol::hcl_levels(&h.trajectories, pc)
+            };
             (Arc::new(h.map), t)
         }
         Protocol::Approach => {
@@ -186,6 +194,7 @@ fn group_rate(
         key,
         height_m,
         direction_deg,
+        level: None,
         success: Rate::of(o.iter().map(|x| x.success)),
         mean_completion: mean_completion(o.iter().copied()),
     }
@@ -254,6 +263,23 @@ pub fn summarise(
                 .map(|(k, (_, o))| group_rate(k, None, None, &o))
                 .collect();
             (g, Vec::new())
+        }
+        Protocol::HclLevels => {
+            let with_level = |l: usize, key: String, o: &[&TrialOutcome]| GroupRate {
+                level: Some(l),
+                ..group_rate(key, None, None, o)
+            };
+            let g = grouped(trials, outcomes, |t| {
+                Some((t.labels.family.clone()?, t.labels.level?))
+            })
+            .into_iter()
+            .map(|((f, l), (_, o))| with_level(l, format!("{f} level {l}"), &o))
+            .collect();
+            let by_level = grouped(trials, outcomes, |t| t.labels.level)
+                .into_iter()
+                .map(|(l, (_, o))| with_level(l, format!("level {l}"), &o))
+                .collect();
+            (g, by_level)
         }
         Protocol::Approach => {
             let g = grouped(trials, outcomes, |t| {

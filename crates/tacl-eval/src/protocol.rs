@@ -22,6 +22,10 @@ pub enum Protocol {
     MapAClimb,
     /// The top level of every map-hcl family on a test map of another seed.
     HclMax,
+    /// Every level of every map-hcl family on the same test map: success
+    /// against level (not in the paper; hcl-max at budgets too small for the
+    /// top level).
+    HclLevels,
     /// Step platforms of several heights approached from evenly spread directions.
     Approach,
     /// Uniformly random feasible trajectories on the run's map (the ablation).
@@ -30,9 +34,10 @@ pub enum Protocol {
 
 impl Protocol {
     /// Every protocol.
-    pub const ALL: [Protocol; 4] = [
+    pub const ALL: [Protocol; 5] = [
         Protocol::MapAClimb,
         Protocol::HclMax,
+        Protocol::HclLevels,
         Protocol::Approach,
         Protocol::RandomFeasible,
     ];
@@ -42,6 +47,7 @@ impl Protocol {
         match self {
             Protocol::MapAClimb => "map-a-climb",
             Protocol::HclMax => "hcl-max",
+            Protocol::HclLevels => "hcl-levels",
             Protocol::Approach => "approach",
             Protocol::RandomFeasible => "random-feasible",
         }
@@ -84,7 +90,10 @@ pub struct ProtocolConfig {
     pub height_bin_m: f32,
     /// hcl-max: rollouts per test sub-terrain (paper 50). Range [1, 10000].
     pub hcl_rollouts: usize,
-    /// hcl-max: seed of the test map (another seed than training; the run's
+    /// hcl-levels: rollouts per test sub-terrain, at every level (4 families
+    /// x 10 levels x 8 sub-terrains at the reference size). Range [1, 10000].
+    pub hcl_level_rollouts: usize,
+    /// hcl-max and hcl-levels: seed of the test map (another seed than training; the run's
     /// map seed plus this offset).
     pub hcl_test_seed_offset: u64,
     /// approach: platform heights, m (paper: up to the training maximum 0.5 m).
@@ -109,6 +118,7 @@ impl Default for ProtocolConfig {
             climb_ground_distance_m: [0.4, 0.8],
             height_bin_m: 0.1,
             hcl_rollouts: 50,
+            hcl_level_rollouts: 5,
             hcl_test_seed_offset: 1000,
             approach_heights_m: vec![0.1, 0.2, 0.3, 0.4, 0.5],
             approach_directions: 8,
@@ -139,6 +149,7 @@ impl ProtocolConfig {
             10_000,
         )?;
         count("hcl_rollouts", self.hcl_rollouts, 10_000)?;
+        count("hcl_level_rollouts", self.hcl_level_rollouts, 10_000)?;
         count("approach_directions", self.approach_directions, 360)?;
         count("approach_trials", self.approach_trials, 10_000)?;
         count("random_trials", self.random_trials, 100_000)?;
@@ -201,8 +212,10 @@ pub struct TrialLabels {
     pub platform: Option<usize>,
     /// Platform height, m.
     pub height_m: Option<f32>,
-    /// Obstacle family (hcl-max).
+    /// Obstacle family (hcl-max, hcl-levels).
     pub family: Option<String>,
+    /// Difficulty level, 0-based (hcl-max, hcl-levels).
+    pub level: Option<usize>,
     /// Approach direction, degrees in [0, 360).
     pub direction_deg: Option<f32>,
 }
@@ -283,6 +296,7 @@ pub fn map_a_climb(
                     height_m: Some(ob.top_height_m),
                     direction_deg: Some(a.to_degrees()),
                     family: None,
+                    level: None,
                 },
             });
             made += 1;
@@ -295,15 +309,33 @@ pub fn map_a_climb(
 /// sub-terrain of the top level of each family, `cfg.hcl_rollouts` times.
 pub fn hcl_max(trajectories: &[HclTrajectory], cfg: &ProtocolConfig) -> Vec<Trial> {
     let top = trajectories.iter().map(|t| t.level).max().unwrap_or(0);
+    hcl_trials(
+        trajectories.iter().filter(|t| t.level == top),
+        cfg.hcl_rollouts,
+    )
+}
+
+/// hcl-levels: the predefined trajectory of every sub-terrain of every level,
+/// `cfg.hcl_level_rollouts` times.
+pub fn hcl_levels(trajectories: &[HclTrajectory], cfg: &ProtocolConfig) -> Vec<Trial> {
+    hcl_trials(trajectories.iter(), cfg.hcl_level_rollouts)
+}
+
+/// `rollouts` trials of each trajectory, labelled with its family and level.
+fn hcl_trials<'a>(
+    trajectories: impl Iterator<Item = &'a HclTrajectory>,
+    rollouts: usize,
+) -> Vec<Trial> {
     let mut out = Vec::new();
-    for t in trajectories.iter().filter(|t| t.level == top) {
+    for t in trajectories {
         let mut w = vec![t.spawn_m];
         w.extend(&t.waypoints_m);
-        for _ in 0..cfg.hcl_rollouts {
+        for _ in 0..rollouts {
             out.push(Trial {
                 waypoints_m: w.clone(),
                 labels: TrialLabels {
                     family: Some(t.family.name().to_string()),
+                    level: Some(t.level),
                     ..Default::default()
                 },
             });
@@ -377,6 +409,7 @@ pub fn approach(m: &ApproachMap, cfg: &ProtocolConfig) -> Vec<Trial> {
                         height_m: Some(h),
                         direction_deg: Some(a.to_degrees()),
                         family: None,
+                        level: None,
                     },
                 });
             }

@@ -79,11 +79,71 @@ fn pool_groups(
         .map(|(g, s, n)| (g, Rate::new(s, n)))
         .collect();
     v.sort_by(|a, b| {
-        (a.0.height_m, a.0.direction_deg, a.0.key.clone())
-            .partial_cmp(&(b.0.height_m, b.0.direction_deg, b.0.key.clone()))
+        (a.0.height_m, a.0.direction_deg, a.0.level, a.0.key.clone())
+            .partial_cmp(&(b.0.height_m, b.0.direction_deg, b.0.level, b.0.key.clone()))
             .unwrap_or(std::cmp::Ordering::Equal)
     });
     v
+}
+
+/// hcl-levels at each run's last checkpoint, methods side by side: success
+/// against level pooled over families and seeds, as a figure and a table.
+fn levels_comparison(
+    md: &mut String,
+    fig: &Path,
+    layout: &Layout,
+    methods: &[&str],
+    runs: &[RunSpec],
+) -> Result<()> {
+    let mut series = Vec::new();
+    let mut cols: Vec<BTreeMap<usize, Rate>> = Vec::new();
+    for m in methods {
+        let finals: Vec<EvalReport> = runs
+            .iter()
+            .filter(|r| r.method == *m)
+            .filter_map(|r| read_evals(layout, &r.name, Protocol::HclLevels).pop())
+            .collect();
+        let refs: Vec<&EvalReport> = finals.iter().collect();
+        let levels: BTreeMap<usize, Rate> = pool_groups(&refs, |r| &r.by_height)
+            .into_iter()
+            .filter_map(|(g, r)| Some((g.level?, r)))
+            .collect();
+        series.push(Series {
+            label: m.to_string(),
+            points: levels.iter().map(|(l, r)| (*l as f64, r.rate)).collect(),
+        });
+        cols.push(levels);
+    }
+    let name = "levels.png";
+    chart(
+        &fig.join(name),
+        "hcl-levels: success against level, last checkpoint (families and seeds pooled)",
+        "level",
+        "success",
+        series,
+        true,
+    )?;
+    let _ = writeln!(
+        md,
+        "hcl-levels at the last checkpoint, every family and seed pooled:\n\n![levels](figures/{name})\n"
+    );
+    let _ = writeln!(
+        md,
+        "| level | {} |\n|---|{}",
+        methods.join(" | "),
+        "---|".repeat(methods.len())
+    );
+    let all: std::collections::BTreeSet<usize> =
+        cols.iter().flat_map(|c| c.keys().copied()).collect();
+    for l in all {
+        let cells: Vec<String> = cols
+            .iter()
+            .map(|c| c.get(&l).map_or("-".into(), pct))
+            .collect();
+        let _ = writeln!(md, "| {l} | {} |", cells.join(" | "));
+    }
+    let _ = writeln!(md);
+    Ok(())
 }
 
 fn pooled(reports: &[&EvalReport]) -> Rate {
@@ -494,6 +554,36 @@ pub fn write(cfg: &ExperimentConfig, layout: &Layout, runs: &[RunSpec]) -> Resul
                     )?;
                     let _ = writeln!(md, "![{m} families](figures/{name})\n");
                 }
+                Protocol::HclLevels => {
+                    if let Some(last) = its.last() {
+                        let refs: Vec<&EvalReport> = by_it[last].iter().collect();
+                        let mut fam: BTreeMap<String, Vec<(f64, f64)>> = BTreeMap::new();
+                        for (g, r) in pool_groups(&refs, |r| &r.groups) {
+                            // Keys are "<family> level <l>" (eval::summarise).
+                            let f = g.key.rsplit_once(" level ").map_or(&*g.key, |(f, _)| f);
+                            fam.entry(f.to_string())
+                                .or_default()
+                                .push((g.level.unwrap_or(0) as f64, r.rate));
+                        }
+                        let series = fam
+                            .into_iter()
+                            .map(|(k, pts)| Series {
+                                label: k,
+                                points: pts,
+                            })
+                            .collect();
+                        let name = format!("levels-{m}.png");
+                        chart(
+                            &fig.join(&name),
+                            &format!("{m}, hcl-levels: success against level (iteration {last})"),
+                            "level",
+                            "success",
+                            series,
+                            true,
+                        )?;
+                        let _ = writeln!(md, "![{m} levels](figures/{name})\n");
+                    }
+                }
                 Protocol::RandomFeasible => {}
             }
             if p == Protocol::Approach
@@ -525,6 +615,9 @@ pub fn write(cfg: &ExperimentConfig, layout: &Layout, runs: &[RunSpec]) -> Resul
                 )?;
                 let _ = writeln!(md, "![{m} directions](figures/{name})\n");
             }
+        }
+        if p == Protocol::HclLevels {
+            levels_comparison(&mut md, &fig, layout, &methods, runs)?;
         }
     }
 

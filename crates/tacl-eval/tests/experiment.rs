@@ -164,10 +164,12 @@ methods = ["hcl"]
 seeds = [1]
 env_steps = 1536
 eval_every_iterations = 2
-protocols = ["hcl-max"]
+protocols = ["hcl-max", "hcl-levels"]
+headline = "hcl-max"
 eval_envs = 16
 [protocol]
 hcl_rollouts = 2
+hcl_level_rollouts = 1
 {}"#,
         train_table(
             r#"[train.map]
@@ -188,6 +190,24 @@ border_m = 1.0"#
         "{report}"
     );
     assert!(out.join("figures/families-hcl.png").is_file());
+    // hcl-levels: both levels of the four families, the per-run figure and
+    // the methods' comparison with its table.
+    let figs = figures_of(&report);
+    for f in ["levels-hcl.png", "levels.png"] {
+        assert!(figs.iter().any(|x| x == f), "{f} missing: {report}");
+        assert!(out.join("figures").join(f).is_file(), "{f}");
+    }
+    assert!(report.contains("| level | hcl |"), "{report}");
+    let e: tacl_eval::eval::EvalReport = serde_json::from_slice(
+        &std::fs::read(out.join("evals/hcl-seed1/hcl-levels-00000002.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(e.success.trials, 4 * 2);
+    assert_eq!(e.groups.len(), 4 * 2);
+    assert_eq!(
+        e.by_height.iter().map(|g| g.level).collect::<Vec<_>>(),
+        [Some(0), Some(1)]
+    );
 }
 
 #[test]

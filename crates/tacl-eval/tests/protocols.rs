@@ -175,6 +175,69 @@ fn hcl_max_runs_the_top_level_of_every_family() {
 }
 
 #[test]
+fn hcl_levels_runs_every_level_of_every_family_and_groups_by_level() {
+    let cfg = ProtocolConfig {
+        hcl_level_rollouts: 2,
+        ..Default::default()
+    };
+    let hc = hcl::HclConfig::default();
+    let h = hcl::generate(&hc, &TraversabilityConfig::default(), 1001).unwrap();
+    let trials = protocol::hcl_levels(&h.trajectories, &cfg);
+    assert_eq!(
+        trials.len(),
+        hc.families.len() * hc.levels * hc.instances * 2
+    );
+    for (t, x) in trials.chunks(2).zip(&h.trajectories) {
+        assert_eq!(t[0], t[1]);
+        assert_eq!(t[0].labels.level, Some(x.level));
+        assert_eq!(t[0].labels.family.as_deref(), Some(x.family.name()));
+        assert_eq!(t[0].waypoints_m[0], x.spawn_m);
+        assert_eq!(t[0].waypoints_m[1..], x.waypoints_m[..]);
+    }
+    // Success on every trial of level 0, on none above: the groups and the
+    // per-level rates must say exactly that.
+    let outcomes: Vec<TrialOutcome> = trials
+        .iter()
+        .map(|t| {
+            let s = t.labels.level == Some(0);
+            TrialOutcome {
+                success: s,
+                goals_reached: if s { 8 } else { 3 },
+                num_goals: 8,
+                fell: !s,
+            }
+        })
+        .collect();
+    let (groups, levels) = summarise(Protocol::HclLevels, &trials, &outcomes, &cfg);
+    assert_eq!(groups.len(), hc.families.len() * hc.levels);
+    assert_eq!(levels.len(), hc.levels);
+    let per_level = (hc.families.len() * hc.instances * 2) as u64;
+    for (l, g) in levels.iter().enumerate() {
+        assert_eq!(g.level, Some(l));
+        let s = if l == 0 { per_level } else { 0 };
+        assert_eq!(g.success, Rate::new(s, per_level), "level {l}");
+    }
+    for g in &groups {
+        let want = if g.level == Some(0) { 1.0 } else { 0.0 };
+        assert_eq!(g.success.rate, want, "{}", g.key);
+    }
+    // hcl-max is the top level of the same trials.
+    let top = protocol::hcl_max(
+        &h.trajectories,
+        &ProtocolConfig {
+            hcl_rollouts: 2,
+            ..cfg
+        },
+    );
+    let top_levels: Vec<_> = trials
+        .iter()
+        .filter(|t| t.labels.level == Some(hc.levels - 1))
+        .cloned()
+        .collect();
+    assert_eq!(top, top_levels);
+}
+
+#[test]
 fn outcomes_group_by_height_bin() {
     let cfg = ProtocolConfig::default();
     let mk = |p: usize, h: f32| tacl_eval::Trial {

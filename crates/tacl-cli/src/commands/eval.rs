@@ -14,7 +14,7 @@ pub struct EvalArgs {
     /// Checkpoint (iterations done); default the newest.
     #[arg(long)]
     pub checkpoint: Option<u64>,
-    /// map-a-climb, hcl-max, approach or random-feasible.
+    /// map-a-climb, hcl-max, hcl-levels, approach or random-feasible.
     #[arg(long)]
     pub protocol: String,
     /// Write the result here as JSON.
