@@ -87,7 +87,9 @@ fn pool_groups(
 }
 
 /// hcl-levels at each run's last checkpoint, methods side by side: success
-/// against level pooled over families and seeds, as a figure and a table.
+/// and waypoint completion against level, pooled over families and seeds, as
+/// figures and a table. Completion still separates methods where no trial
+/// reaches every waypoint.
 fn levels_comparison(
     md: &mut String,
     fig: &Path,
@@ -95,42 +97,67 @@ fn levels_comparison(
     methods: &[&str],
     runs: &[RunSpec],
 ) -> Result<()> {
-    let mut series = Vec::new();
-    let mut cols: Vec<BTreeMap<usize, Rate>> = Vec::new();
+    // Per method and level: the pooled success and the trial-weighted completion.
+    let mut cols: Vec<BTreeMap<usize, (Rate, f64)>> = Vec::new();
     for m in methods {
-        let finals: Vec<EvalReport> = runs
-            .iter()
-            .filter(|r| r.method == *m)
-            .filter_map(|r| read_evals(layout, &r.name, Protocol::HclLevels).pop())
-            .collect();
-        let refs: Vec<&EvalReport> = finals.iter().collect();
-        let levels: BTreeMap<usize, Rate> = pool_groups(&refs, |r| &r.by_height)
-            .into_iter()
-            .filter_map(|(g, r)| Some((g.level?, r)))
-            .collect();
-        series.push(Series {
-            label: m.to_string(),
-            points: levels.iter().map(|(l, r)| (*l as f64, r.rate)).collect(),
-        });
-        cols.push(levels);
+        let mut acc: BTreeMap<usize, (u64, u64, f64)> = BTreeMap::new();
+        for r in runs.iter().filter(|r| r.method == *m) {
+            let Some(e) = read_evals(layout, &r.name, Protocol::HclLevels).pop() else {
+                continue;
+            };
+            for g in &e.by_height {
+                if let Some(l) = g.level {
+                    let a = acc.entry(l).or_default();
+                    a.0 += g.success.successes;
+                    a.1 += g.success.trials;
+                    a.2 += g.mean_completion * g.success.trials as f64;
+                }
+            }
+        }
+        cols.push(
+            acc.into_iter()
+                .map(|(l, (s, n, c))| (l, (Rate::new(s, n), c / n.max(1) as f64)))
+                .collect(),
+        );
     }
-    let name = "levels.png";
-    chart(
-        &fig.join(name),
-        "hcl-levels: success against level, last checkpoint (families and seeds pooled)",
-        "level",
-        "success",
-        series,
-        true,
-    )?;
     let _ = writeln!(
         md,
-        "hcl-levels at the last checkpoint, every family and seed pooled:\n\n![levels](figures/{name})\n"
+        "hcl-levels at the last checkpoint, every family and seed pooled:\n"
     );
+    for (name, what, pick) in [
+        (
+            "levels.png",
+            "success",
+            (|v: &(Rate, f64)| v.0.rate) as fn(&(Rate, f64)) -> f64,
+        ),
+        ("levels-completion.png", "waypoint completion", |v| v.1),
+    ] {
+        let series = methods
+            .iter()
+            .zip(&cols)
+            .map(|(m, c)| Series {
+                label: m.to_string(),
+                points: c.iter().map(|(l, v)| (*l as f64, pick(v))).collect(),
+            })
+            .collect();
+        chart(
+            &fig.join(name),
+            &format!("hcl-levels: {what} against level, last checkpoint"),
+            "level",
+            what,
+            series,
+            true,
+        )?;
+        let _ = writeln!(md, "![{what} by level](figures/{name})\n");
+    }
     let _ = writeln!(
         md,
         "| level | {} |\n|---|{}",
-        methods.join(" | "),
+        methods
+            .iter()
+            .map(|m| format!("{m} success, completion"))
+            .collect::<Vec<_>>()
+            .join(" | "),
         "---|".repeat(methods.len())
     );
     let all: std::collections::BTreeSet<usize> =
@@ -138,7 +165,11 @@ fn levels_comparison(
     for l in all {
         let cells: Vec<String> = cols
             .iter()
-            .map(|c| c.get(&l).map_or("-".into(), pct))
+            .map(|c| {
+                c.get(&l).map_or("-".into(), |(r, comp)| {
+                    format!("{}, {:.1} %", pct(r), 100.0 * comp)
+                })
+            })
             .collect();
         let _ = writeln!(md, "| {l} | {} |", cells.join(" | "));
     }

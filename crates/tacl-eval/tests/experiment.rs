@@ -193,11 +193,14 @@ border_m = 1.0"#
     // hcl-levels: both levels of the four families, the per-run figure and
     // the methods' comparison with its table.
     let figs = figures_of(&report);
-    for f in ["levels-hcl.png", "levels.png"] {
+    for f in ["levels-hcl.png", "levels.png", "levels-completion.png"] {
         assert!(figs.iter().any(|x| x == f), "{f} missing: {report}");
         assert!(out.join("figures").join(f).is_file(), "{f}");
     }
-    assert!(report.contains("| level | hcl |"), "{report}");
+    assert!(
+        report.contains("| level | hcl success, completion |"),
+        "{report}"
+    );
     let e: tacl_eval::eval::EvalReport = serde_json::from_slice(
         &std::fs::read(out.join("evals/hcl-seed1/hcl-levels-00000002.json")).unwrap(),
     )
