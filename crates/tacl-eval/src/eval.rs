@@ -9,6 +9,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use tacl_descriptors::SegmentRef;
+use tacl_sim::{SegmentEnd, SegmentOutcome};
 use tacl_tasks::{HardEnergy, RandomFeasibleSampler, Trajectory};
 use tacl_terrain::HeightMap;
 use tacl_terrain::generate::hcl;
@@ -65,6 +66,48 @@ pub struct GroupRate {
     pub mean_completion: f64,
 }
 
+/// Segments crossing a height range under this count as flat ground in
+/// [`EvalReport::flat_segment_ends`] (the first bin of the report's tables), m.
+pub const FLAT_CROSSING_M: f32 = 0.05;
+
+/// How labelled segments ended (the environment's labels: reached in time, or
+/// a failure by segment timeout, fall, or the episode's end).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct SegmentEnds {
+    /// Reached within the segment's time limit (label success).
+    pub reached: u64,
+    /// Not reached within l / v + eps.
+    pub timeout: u64,
+    /// The robot fell on the segment.
+    pub fall: u64,
+    /// The episode ended (its time limit) before the segment's did.
+    pub episode_end: u64,
+}
+
+impl SegmentEnds {
+    /// Counts `segments`, keeping those `keep` accepts.
+    pub fn count<'a>(
+        segments: impl IntoIterator<Item = &'a SegmentOutcome>,
+        mut keep: impl FnMut(&SegmentOutcome) -> bool,
+    ) -> Self {
+        let mut c = Self::default();
+        for s in segments.into_iter().filter(|s| keep(s)) {
+            *match s.end {
+                SegmentEnd::Reached => &mut c.reached,
+                SegmentEnd::Timeout => &mut c.timeout,
+                SegmentEnd::Fall => &mut c.fall,
+                SegmentEnd::EpisodeEnd => &mut c.episode_end,
+            } += 1;
+        }
+        c
+    }
+
+    /// Every counted segment.
+    pub fn total(&self) -> u64 {
+        self.reached + self.timeout + self.fall + self.episode_end
+    }
+}
+
 /// The result of one protocol on one checkpoint (what `--json` writes).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct EvalReport {
@@ -100,6 +143,12 @@ pub struct EvalReport {
     pub sampler_energy: Option<f64>,
     /// Labelled segments the accuracy is computed on.
     pub labelled_segments: usize,
+    /// How the labelled segments ended.
+    #[serde(default)]
+    pub segment_ends: SegmentEnds,
+    /// The same, for the segments that cross less than [`FLAT_CROSSING_M`].
+    #[serde(default)]
+    pub flat_segment_ends: SegmentEnds,
     /// Wall time of the evaluation, s.
     pub wall_s: f64,
 }
@@ -391,7 +440,14 @@ pub fn evaluate(
         seed: opts.seed,
     };
     let env_cfg = run.config.effective_env();
-    let (outcomes, segments) = run_trials(&run.ppo, &env_cfg, map, &trials, &rc, bar.as_ref())?;
+    let (outcomes, segments) =
+        run_trials(&run.ppo, &env_cfg, map.clone(), &trials, &rc, bar.as_ref())?;
+    let segment_ends = SegmentEnds::count(&segments, |_| true);
+    let flat_segment_ends = SegmentEnds::count(&segments, |s| {
+        let w = &trials[s.trajectory_id as usize].waypoints_m;
+        let i = s.segment as usize;
+        crate::report::crossed_height_m(&map, w[i], w[i + 1]) < FLAT_CROSSING_M
+    });
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
@@ -447,6 +503,8 @@ pub fn evaluate(
         evaluator_accuracy,
         sampler_energy,
         labelled_segments: segments.len(),
+        segment_ends,
+        flat_segment_ends,
         wall_s: t0.elapsed().as_secs_f64(),
     })
 }

@@ -11,7 +11,7 @@ use tacl_terrain::HeightMap;
 use tacl_terrain::preview::{Overlay, render, save_rgb_png};
 
 use crate::error::{EvalError, Result};
-use crate::eval::{EvalReport, GroupRate};
+use crate::eval::{EvalReport, FLAT_CROSSING_M, GroupRate};
 use crate::experiment::{ExperimentConfig, Layout, RunSpec, read_evals, write_json};
 use crate::protocol::Protocol;
 use crate::wilson::Rate;
@@ -175,6 +175,45 @@ fn levels_comparison(
     }
     let _ = writeln!(md);
     Ok(())
+}
+
+/// How the labelled segments of random-feasible ended at each run's last
+/// checkpoint, over all segments and over flat ground: which failures are
+/// falls and which are timeouts or the episode's end.
+fn segment_ends_table(md: &mut String, layout: &Layout, runs: &[RunSpec]) {
+    let rows: Vec<(String, EvalReport)> = runs
+        .iter()
+        .filter_map(|r| {
+            read_evals(layout, &r.name, Protocol::RandomFeasible)
+                .pop()
+                .map(|e| (r.name.clone(), e))
+        })
+        .filter(|(_, e)| e.segment_ends.total() > 0)
+        .collect();
+    if rows.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        md,
+        "How the labelled segments of these rollouts ended, at each run's last checkpoint \
+         (flat: crossing less than {FLAT_CROSSING_M} m):\n\n\
+         | run | segments | reached | timeout | fall | episode end |\n|---|---|---|---|---|---|"
+    );
+    for (name, e) in &rows {
+        for (what, c) in [("all", &e.segment_ends), ("flat", &e.flat_segment_ends)] {
+            let f = |k: u64| format!("{:.1} %", 100.0 * k as f64 / c.total().max(1) as f64);
+            let _ = writeln!(
+                md,
+                "| {name} ({what}) | {} | {} | {} | {} | {} |",
+                c.total(),
+                f(c.reached),
+                f(c.timeout),
+                f(c.fall),
+                f(c.episode_end)
+            );
+        }
+    }
+    let _ = writeln!(md);
 }
 
 fn pooled(reports: &[&EvalReport]) -> Rate {
@@ -802,6 +841,7 @@ pub fn write(cfg: &ExperimentConfig, layout: &Layout, runs: &[RunSpec]) -> Resul
             );
         }
         let _ = writeln!(md);
+        segment_ends_table(&mut md, layout, runs);
     }
     let _ = writeln!(
         md,

@@ -130,6 +130,29 @@ margin_m = 1.0"#
         assert!(img.width() > 100 && img.height() > 100);
     }
     assert!(report.contains("| tacl-nocvae |"), "{report}");
+    // How the labelled segments ended: every label counted once, the flat
+    // ones a part of them, and the table in the report.
+    for run in ["tacl-seed1", "randst-seed1"] {
+        let e: tacl_eval::eval::EvalReport = serde_json::from_slice(
+            &std::fs::read(out.join(format!("evals/{run}/random-feasible-00000006.json"))).unwrap(),
+        )
+        .unwrap();
+        let (all, flat) = (e.segment_ends, e.flat_segment_ends);
+        assert_eq!(all.total() as usize, e.labelled_segments);
+        assert!(all.total() > 0 && flat.total() <= all.total());
+        assert!(
+            flat.reached <= all.reached
+                && flat.timeout <= all.timeout
+                && flat.fall <= all.fall
+                && flat.episode_end <= all.episode_end
+        );
+        // Nothing is labelled after a failure: at most one per trial.
+        assert!(all.timeout + all.fall + all.episode_end <= e.success.trials);
+        assert!(
+            report.contains(&format!("| {run} (flat) | {} |", flat.total())),
+            "{report}"
+        );
+    }
     // The curriculum's tables: per update, and labels / tasks by height.
     assert!(report.contains("| tacl-seed1 | "), "{report}");
     assert!(

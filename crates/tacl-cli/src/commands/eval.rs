@@ -80,6 +80,20 @@ pub fn run(a: &EvalArgs) -> Result<()> {
             g.success.trials
         );
     }
+    for (what, e) in [
+        ("labelled segments", &r.segment_ends),
+        ("on flat ground", &r.flat_segment_ends),
+    ] {
+        let f = |k: u64| 100.0 * k as f64 / e.total().max(1) as f64;
+        println!(
+            "  {what:<17} {:>6}: reached {:.1} %, timeout {:.1} %, fall {:.1} %, episode end {:.1} %",
+            e.total(),
+            f(e.reached),
+            f(e.timeout),
+            f(e.fall),
+            f(e.episode_end)
+        );
+    }
     if let Some(acc) = r.evaluator_accuracy {
         println!(
             "  evaluator accuracy {:.3} on {} labelled segments",
