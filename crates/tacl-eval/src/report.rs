@@ -299,18 +299,40 @@ fn frontier_rows(name: &str, run_dir: &Path, map: &HeightMap) -> String {
     rows
 }
 
-/// The table around [`frontier_rows`]' rows.
-fn frontier_table(rows: &str) -> String {
-    let nb = CROSSED_BINS_M.len() - 1;
-    let head: String = CROSSED_BINS_M
+/// The names of the crossed-height bins ("0.10-0.20 m", ">= 0.45 m").
+fn crossed_bin_labels() -> Vec<String> {
+    CROSSED_BINS_M
         .windows(2)
         .map(|w| {
             if w[1].is_finite() {
-                format!(" {:.2}-{:.2} m |", w[0], w[1])
+                format!("{:.2}-{:.2} m", w[0], w[1])
             } else {
-                format!(" >= {:.2} m |", w[0])
+                format!(">= {:.2} m", w[0])
             }
         })
+        .collect()
+}
+
+/// Rows of the per-update bin table: up to eight updates spread over the run.
+fn bins_rows(name: &str, shares: &[Vec<(f64, f64)>]) -> String {
+    let n = shares.first().map_or(0, Vec::len);
+    let mut rows = String::new();
+    for i in spread(&(0..n).collect::<Vec<_>>(), 8) {
+        let _ = write!(rows, "| {name}, {:.0} |", shares[0][i].0);
+        for s in shares {
+            let _ = write!(rows, " {:.0} % |", 100.0 * s[i].1);
+        }
+        rows.push('\n');
+    }
+    rows.trim_end().to_string()
+}
+
+/// The table around [`frontier_rows`]' rows.
+fn frontier_table(rows: &str) -> String {
+    let nb = CROSSED_BINS_M.len() - 1;
+    let head: String = crossed_bin_labels()
+        .iter()
+        .map(|l| format!(" {l} |"))
         .collect();
     format!(
         "Where the policy fails and where the curriculum puts its tasks, at each run's last \
@@ -707,6 +729,7 @@ pub fn write(cfg: &ExperimentConfig, layout: &Layout, runs: &[RunSpec]) -> Resul
         let mut height_series = Vec::new();
         let mut table = String::new();
         let mut frontier = String::new();
+        let mut bins_table = String::new();
         let mut diff_series = Vec::new();
         for r in &tacl_runs {
             let dir = layout.run_dir(&r.name);
@@ -729,6 +752,10 @@ pub fn write(cfg: &ExperimentConfig, layout: &Layout, runs: &[RunSpec]) -> Resul
             let _ = writeln!(md, "{}: {row}\n", r.name);
             let mut hp = Vec::new();
             let mut dp = Vec::new();
+            // Per bin of the height range crossed: the share of the task
+            // set's segments, update by update.
+            let nb = CROSSED_BINS_M.len() - 1;
+            let mut shares: Vec<Vec<(f64, f64)>> = vec![Vec::new(); nb];
             let _ = write!(table, "| {} |", r.name);
             for u in &updates {
                 let it = u.log["iteration"].as_u64().unwrap_or(0) as f64;
@@ -744,6 +771,13 @@ pub fn write(cfg: &ExperimentConfig, layout: &Layout, runs: &[RunSpec]) -> Resul
                 let mean_h =
                     segs.iter().map(|&h| f64::from(h)).sum::<f64>() / segs.len().max(1) as f64;
                 hp.push((it, mean_h));
+                let mut count = vec![0usize; nb];
+                for &h in &segs {
+                    count[crossed_bin(h)] += 1;
+                }
+                for (k, c) in count.iter().enumerate() {
+                    shares[k].push((it, *c as f64 / segs.len().max(1) as f64));
+                }
                 let _ = write!(
                     table,
                     " {it:.0}: {mean_h:.3} m, d {:.2} |",
@@ -759,6 +793,25 @@ pub fn write(cfg: &ExperimentConfig, layout: &Layout, runs: &[RunSpec]) -> Resul
                 ));
             }
             let _ = writeln!(table);
+            let labels = crossed_bin_labels();
+            let name = format!("curriculum-bins-{}.png", r.name);
+            chart(
+                &fig.join(&name),
+                &format!("{}: task-set segments by height range crossed", r.name),
+                "iteration",
+                "share of the task set's segments",
+                labels
+                    .iter()
+                    .zip(&shares)
+                    .map(|(l, pts)| Series {
+                        label: l.clone(),
+                        points: pts.clone(),
+                    })
+                    .collect(),
+                true,
+            )?;
+            let _ = writeln!(md, "![{} task set by height](figures/{name})\n", r.name);
+            let _ = writeln!(bins_table, "{}", bins_rows(&r.name, &shares));
             height_series.push(Series {
                 label: r.name.clone(),
                 points: hp,
@@ -792,6 +845,16 @@ pub fn write(cfg: &ExperimentConfig, layout: &Layout, runs: &[RunSpec]) -> Resul
             if !frontier.is_empty() {
                 let _ = writeln!(md, "{}", frontier_table(&frontier));
             }
+            let _ = writeln!(
+                md,
+                "The task set's segments by the height range they cross, at up to eight updates \
+                 of each run (share of the set's segments):\n\n| run, update at iteration |{}\n|---|{}\n{bins_table}",
+                crossed_bin_labels()
+                    .iter()
+                    .map(|l| format!(" {l} |"))
+                    .collect::<String>(),
+                "---|".repeat(CROSSED_BINS_M.len() - 1)
+            );
             let cols = table
                 .lines()
                 .map(|l| l.matches('|').count().saturating_sub(2))

@@ -114,6 +114,7 @@ margin_m = 1.0"#
         "directions-randst.png",
         "curriculum-height.png",
         "curriculum-difficulty.png",
+        "curriculum-bins-tacl-seed1.png",
     ] {
         assert!(
             figs.iter().any(|f| f == want),
@@ -130,6 +131,17 @@ margin_m = 1.0"#
         assert!(img.width() > 100 && img.height() > 100);
     }
     assert!(report.contains("| tacl-nocvae |"), "{report}");
+    // The task set by crossed height, per update: shares that add up to 100 %.
+    let row = report
+        .lines()
+        .find(|l| l.starts_with("| tacl-seed1, "))
+        .unwrap_or_else(|| panic!("no per-update bin row: {report}"));
+    let total: f64 = row
+        .split('|')
+        .filter_map(|c| c.trim().strip_suffix(" %"))
+        .map(|v| v.parse::<f64>().unwrap())
+        .sum();
+    assert!((total - 100.0).abs() <= 3.5, "{row}");
     // How the labelled segments ended: every label counted once, the flat
     // ones a part of them, and the table in the report.
     for run in ["tacl-seed1", "randst-seed1"] {
