@@ -216,6 +216,25 @@ fn segment_ends_table(md: &mut String, layout: &Layout, runs: &[RunSpec]) {
     let _ = writeln!(md);
 }
 
+/// One line per family (success against `x`), drawn to `figures/<name>` and
+/// linked from the report.
+fn family_chart(
+    md: &mut String,
+    fig: &Path,
+    name: &str,
+    title: &str,
+    x: &str,
+    fam: BTreeMap<String, Vec<(f64, f64)>>,
+) -> Result<()> {
+    let series = fam
+        .into_iter()
+        .map(|(label, points)| Series { label, points })
+        .collect();
+    chart(&fig.join(name), title, x, "success", series, true)?;
+    let _ = writeln!(md, "![{title}](figures/{name})\n");
+    Ok(())
+}
+
 fn pooled(reports: &[&EvalReport]) -> Rate {
     Rate::new(
         reports.iter().map(|r| r.success.successes).sum(),
@@ -628,23 +647,14 @@ pub fn write(cfg: &ExperimentConfig, layout: &Layout, runs: &[RunSpec]) -> Resul
                                 .push((v[0].env_steps as f64 / 1e6, r.rate));
                         }
                     }
-                    let series = fam
-                        .into_iter()
-                        .map(|(k, pts)| Series {
-                            label: k,
-                            points: pts,
-                        })
-                        .collect();
-                    let name = format!("families-{m}.png");
-                    chart(
-                        &fig.join(&name),
+                    family_chart(
+                        &mut md,
+                        &fig,
+                        &format!("families-{m}.png"),
                         &format!("{m}, hcl-max: success per family"),
                         "environment steps (millions)",
-                        "success",
-                        series,
-                        true,
+                        fam,
                     )?;
-                    let _ = writeln!(md, "![{m} families](figures/{name})\n");
                 }
                 Protocol::HclLevels => {
                     if let Some(last) = its.last() {
@@ -657,23 +667,14 @@ pub fn write(cfg: &ExperimentConfig, layout: &Layout, runs: &[RunSpec]) -> Resul
                                 .or_default()
                                 .push((g.level.unwrap_or(0) as f64, r.rate));
                         }
-                        let series = fam
-                            .into_iter()
-                            .map(|(k, pts)| Series {
-                                label: k,
-                                points: pts,
-                            })
-                            .collect();
-                        let name = format!("levels-{m}.png");
-                        chart(
-                            &fig.join(&name),
+                        family_chart(
+                            &mut md,
+                            &fig,
+                            &format!("levels-{m}.png"),
                             &format!("{m}, hcl-levels: success against level (iteration {last})"),
                             "level",
-                            "success",
-                            series,
-                            true,
+                            fam,
                         )?;
-                        let _ = writeln!(md, "![{m} levels](figures/{name})\n");
                     }
                 }
                 Protocol::RandomFeasible => {}
