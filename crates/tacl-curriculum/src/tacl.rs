@@ -61,6 +61,19 @@ pub struct TaclConfig {
     /// (the paper reads D_k directly; with balanced classes that overstates
     /// difficulty whenever the policy fails less than half its segments).
     pub prior_correction: bool,
+    /// Before the first adopted update, curriculum environments run random
+    /// feasible trajectories each of whose segments crosses a height range
+    /// of at most this, m; 0 draws any (the paper's random start). An easy
+    /// start, as legged_gym starts its robots on the lowest levels. Where the
+    /// map has too little such ground, the flattest of a few hundred draws.
+    /// Range [0, 10].
+    pub initial_max_crossed_m: f32,
+    /// An update keeps the current task set when the refitted evaluator's
+    /// held-out accuracy is below this (an evaluator at chance would steer
+    /// the sampler by noise); the model is refitted either way. 0 adopts
+    /// every update (the paper). Range [0, 1); above 0 needs
+    /// `holdout_fraction` above 0.
+    pub min_adopt_accuracy: f32,
 }
 
 impl Default for TaclConfig {
@@ -78,6 +91,8 @@ impl Default for TaclConfig {
             model: ModelConfig::default(),
             sampler: McmcConfig::default(),
             prior_correction: true,
+            initial_max_crossed_m: 0.0,
+            min_adopt_accuracy: 0.0,
         }
     }
 }
@@ -143,6 +158,30 @@ impl TaclConfig {
                 format!("{} is outside the range [0, 0.5]", self.holdout_fraction),
             );
         }
+        if !(0.0..=10.0).contains(&self.initial_max_crossed_m) {
+            return bad(
+                "initial_max_crossed_m",
+                format!(
+                    "{} is outside the range [0, 10]",
+                    self.initial_max_crossed_m
+                ),
+            );
+        }
+        if !(0.0..1.0).contains(&self.min_adopt_accuracy) {
+            return bad(
+                "min_adopt_accuracy",
+                format!("{} is outside the range [0, 1)", self.min_adopt_accuracy),
+            );
+        }
+        if self.min_adopt_accuracy > 0.0 && self.holdout_fraction <= 0.0 {
+            return bad(
+                "min_adopt_accuracy",
+                format!(
+                    "{} needs held-out labels, but holdout_fraction is 0",
+                    self.min_adopt_accuracy
+                ),
+            );
+        }
         self.descriptors
             .validate()
             .map_err(|e| config_err("curriculum.descriptors", e.to_string()))?;
@@ -160,6 +199,10 @@ pub struct UpdateLog {
     pub iteration: u64,
     /// Why: `completion` or `schedule`.
     pub trigger: String,
+    /// Whether the sampled task set replaced the old one (false: the
+    /// evaluator's held-out accuracy was below `min_adopt_accuracy`, the old
+    /// set was kept and scored by the refitted model).
+    pub adopted: bool,
     /// Mean waypoint completion on curriculum tasks at the trigger.
     pub completion: f64,
     /// Balanced training labels.
@@ -276,13 +319,9 @@ impl Tacl {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let mut random = random;
         // Before the first update the task set is random feasible (the
-        // evaluator knows nothing yet).
+        // evaluator knows nothing yet), over easy ground if asked.
         let tasks = (0..cfg.sampler.chains)
-            .map(|_| {
-                random
-                    .sample(&mut rng)
-                    .map_err(|e| config_err("tasks", e.to_string()))
-            })
+            .map(|_| initial_task(&mut random, &mut rng, &energy, cfg.initial_max_crossed_m))
             .collect::<Result<Vec<_>>>()?;
         let eval_envs =
             ((num_envs as f32 * cfg.eval_fraction).round() as usize).clamp(1, num_envs.max(2) - 1);
@@ -464,6 +503,19 @@ impl Tacl {
         } else {
             0.0
         };
+        let min_acc = f64::from(self.cfg.min_adopt_accuracy);
+        let adopted = min_acc <= 0.0 || accuracy.is_some_and(|a| a >= min_acc);
+        if !adopted {
+            return Ok(Some(self.keep_tasks(
+                iteration,
+                trigger,
+                completion,
+                train.len(),
+                (accuracy_before, accuracy, calibration_error),
+                label_failure_rate,
+                t0,
+            )));
+        }
         let seed = self.rng.random();
         let sampled = sampler::run(
             &self.energy,
@@ -499,6 +551,7 @@ impl Tacl {
             update: self.updates,
             iteration,
             trigger: trigger.into(),
+            adopted: true,
             completion,
             train_labels: train.len(),
             accuracy_before,
@@ -512,6 +565,59 @@ impl Tacl {
             trajectories: self.tasks.clone(),
             difficulties: sampled.difficulties,
         }))
+    }
+
+    /// An update whose evaluator is not trusted yet: the task set stays, scored
+    /// by the refitted model for the log.
+    #[allow(clippy::too_many_arguments)]
+    fn keep_tasks(
+        &mut self,
+        iteration: u64,
+        trigger: &str,
+        completion: f64,
+        train_labels: usize,
+        (accuracy_before, accuracy, calibration_error): (Option<f64>, Option<f64>, Option<f64>),
+        label_failure_rate: f64,
+        t0: Instant,
+    ) -> UpdateLog {
+        let difficulties: Vec<Vec<f32>> = self
+            .tasks
+            .iter()
+            .map(|t| {
+                let segs: Vec<SegmentRef> = (0..t.num_segments())
+                    .map(|i| SegmentRef::of(t, i))
+                    .collect();
+                self.predict_segments(&segs)
+            })
+            .collect();
+        let n_seg: usize = difficulties.iter().map(Vec::len).sum();
+        let mean_d = difficulties
+            .iter()
+            .flatten()
+            .map(|&d| d as f64)
+            .sum::<f64>()
+            / n_seg.max(1) as f64;
+        self.last_update = iteration;
+        self.updates += 1;
+        self.completions.clear();
+        UpdateLog {
+            update: self.updates,
+            iteration,
+            trigger: trigger.into(),
+            adopted: false,
+            completion,
+            train_labels,
+            accuracy_before,
+            accuracy,
+            calibration_error,
+            sampler: SamplerStats::default(),
+            mean_predicted_difficulty: mean_d,
+            label_failure_rate,
+            prior_logit_shift: self.shift,
+            seconds: t0.elapsed().as_secs_f64(),
+            trajectories: self.tasks.clone(),
+            difficulties,
+        }
     }
 
     /// The state a checkpoint keeps (the model weights go through
@@ -563,6 +669,11 @@ impl Tacl {
         p
     }
 
+    /// Curriculum updates so far (adopted or not).
+    pub fn updates(&self) -> u64 {
+        self.updates
+    }
+
     /// Whether a model has been fitted yet.
     pub fn is_fitted(&self) -> bool {
         self.fitted
@@ -572,4 +683,36 @@ impl Tacl {
     pub fn model_name(&self) -> &'static str {
         self.model.name()
     }
+}
+
+/// A random feasible trajectory each of whose segments crosses at most
+/// `max_crossed_m` (0: any); the flattest of the draws where none does.
+fn initial_task(
+    random: &mut RandomFeasibleSampler,
+    rng: &mut ChaCha8Rng,
+    energy: &HardEnergy,
+    max_crossed_m: f32,
+) -> Result<Trajectory> {
+    const TRIES: usize = 256;
+    let mut best: Option<(f32, Trajectory)> = None;
+    for _ in 0..TRIES {
+        let t = random
+            .sample(rng)
+            .map_err(|e| config_err("tasks", e.to_string()))?;
+        if max_crossed_m <= 0.0 {
+            return Ok(t);
+        }
+        let w = &t.waypoints_m;
+        let crossed = w
+            .windows(2)
+            .map(|s| energy.map().range_along_m(s[0], s[1]))
+            .fold(0.0f32, f32::max);
+        if crossed <= max_crossed_m {
+            return Ok(t);
+        }
+        if best.as_ref().is_none_or(|b| crossed < b.0) {
+            best = Some((crossed, t));
+        }
+    }
+    Ok(best.expect("at least one draw").1)
 }

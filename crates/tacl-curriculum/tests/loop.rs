@@ -12,6 +12,30 @@ use tacl_tasks::{FeasibilityConfig, HardEnergy, SamplerConfig};
 use tacl_terrain::generate::map_a::{MapAConfig, generate};
 use tacl_terrain::{TerrainLayers, TraversabilityConfig};
 
+/// Runs episodes of 8 environments, labelled by the known-answer capability
+/// model, until both queues hold `n` labels.
+fn fill_labels(t: &mut Tacl, map: &tacl_terrain::HeightMap, n: usize) {
+    let truth = CapabilityModel::default();
+    let mut rng = ChaCha8Rng::seed_from_u64(4);
+    let mut episodes = 0;
+    while t.label_counts().0.min(t.label_counts().1) < n {
+        let tr = t.next_task(episodes % 8).unwrap();
+        let mut reached = 0;
+        for i in 0..tr.num_segments() {
+            let p = truth.failure_probability(map, &SegmentRef::of(&tr, i));
+            let ok = rng.random::<f32>() >= p;
+            t.record_segment(tr.id, i, ok);
+            if !ok {
+                break;
+            }
+            reached += 1;
+        }
+        t.record_episode(tr.id, reached as f32 / tr.num_segments() as f32);
+        episodes += 1;
+        assert!(episodes < 200_000, "labels never balanced");
+    }
+}
+
 #[test]
 fn an_update_refits_and_samples_feasible_tasks_and_the_state_round_trips() {
     tacl_learn::tch::manual_seed(1);
@@ -43,32 +67,14 @@ fn an_update_refits_and_samples_feasible_tasks_and_the_state_round_trips() {
     )
     .unwrap();
     assert_eq!(t.eval_envs(), 2);
-    let truth = CapabilityModel::default();
-    let mut rng = ChaCha8Rng::seed_from_u64(4);
     // Too early, and too few labels: nothing happens.
     assert!(t.maybe_update(3).unwrap().is_none());
-    let mut episodes = 0;
-    while t.label_counts().0.min(t.label_counts().1) < 128 {
-        let env = episodes % 8;
-        let tr = t.next_task(env).unwrap();
-        let mut reached = 0;
-        for i in 0..tr.num_segments() {
-            let p = truth.failure_probability(&map, &SegmentRef::of(&tr, i));
-            let ok = rng.random::<f32>() >= p;
-            t.record_segment(tr.id, i, ok);
-            if !ok {
-                break;
-            }
-            reached += 1;
-        }
-        t.record_episode(tr.id, reached as f32 / tr.num_segments() as f32);
-        episodes += 1;
-        assert!(episodes < 200_000, "labels never balanced");
-    }
+    fill_labels(&mut t, &map, 128);
     assert!(t.maybe_update(4).unwrap().is_none(), "not before the gap");
     let log = t.maybe_update(10).unwrap().expect("scheduled update");
     assert_eq!(log.update, 1);
     assert_eq!(log.trigger, "schedule");
+    assert!(log.adopted);
     assert!(log.accuracy.unwrap() > 0.6, "{log:?}");
     assert_eq!(log.trajectories.len(), 64);
     assert!(log.trajectories.iter().all(|tr| energy.is_feasible(tr)));
@@ -105,4 +111,98 @@ fn an_update_refits_and_samples_feasible_tasks_and_the_state_round_trips() {
         .map(|i| SegmentRef::of(&t.tasks()[0], i))
         .collect();
     assert_eq!(u.predict_segments(&probe), t.predict_segments(&probe));
+}
+
+#[test]
+fn an_easy_start_and_an_untrusted_evaluator_keep_the_task_set_on_flat_ground() {
+    tacl_learn::tch::manual_seed(1);
+    let map = generate(&MapAConfig::default(), 1).unwrap().map;
+    let layers = TerrainLayers::compute(&map, &TraversabilityConfig::default()).unwrap();
+    let energy = HardEnergy::new(
+        map.clone(),
+        layers.traversable,
+        FeasibilityConfig::default(),
+    )
+    .unwrap();
+    let crossed = |t: &tacl_tasks::Trajectory| {
+        t.waypoints_m
+            .windows(2)
+            .map(|w| map.range_along_m(w[0], w[1]))
+            .fold(0.0f32, f32::max)
+    };
+    let mut cfg = TaclConfig {
+        update_every_iterations: 10,
+        min_update_gap_iterations: 5,
+        min_labels_per_class: 64,
+        holdout_fraction: 0.25,
+        initial_max_crossed_m: 0.05,
+        // No evaluator reaches this on noisy labels: every update is kept.
+        min_adopt_accuracy: 0.999,
+        ..Default::default()
+    };
+    cfg.sampler.chains = 64;
+    cfg.sampler.iterations = 10;
+    cfg.model.epochs = 5;
+    let mut t = Tacl::new(
+        cfg.clone(),
+        energy.clone(),
+        SamplerConfig::default(),
+        8,
+        true,
+        3,
+    )
+    .unwrap();
+    let start = t.tasks().to_vec();
+    assert_eq!(start.len(), 64);
+    assert!(start.iter().all(|tr| crossed(tr) <= 0.05));
+    // The paper's random start crosses platforms.
+    let any = Tacl::new(
+        TaclConfig {
+            initial_max_crossed_m: 0.0,
+            ..cfg.clone()
+        },
+        energy.clone(),
+        SamplerConfig::default(),
+        8,
+        true,
+        3,
+    )
+    .unwrap();
+    assert!(any.tasks().iter().any(|tr| crossed(tr) > 0.05));
+
+    fill_labels(&mut t, &map, 64);
+    let log = t.maybe_update(10).unwrap().expect("scheduled update");
+    assert!(!log.adopted, "{log:?}");
+    assert!(log.accuracy.unwrap() < 0.999);
+    assert_eq!(t.tasks(), &start[..], "the set stays");
+    assert_eq!(log.trajectories, start);
+    assert_eq!(log.difficulties.len(), 64);
+    assert!(
+        log.difficulties
+            .iter()
+            .flatten()
+            .all(|d| (0.0..=1.0).contains(d))
+    );
+    assert_eq!(t.updates(), 1);
+    assert!(t.is_fitted());
+    // Within the gap nothing happens; at the next schedule it is asked again.
+    assert!(t.maybe_update(12).unwrap().is_none());
+    assert!(t.maybe_update(20).unwrap().is_some());
+
+    // A gate without held-out labels is refused, naming the field.
+    let e = Tacl::new(
+        TaclConfig {
+            holdout_fraction: 0.0,
+            ..cfg
+        },
+        energy,
+        SamplerConfig::default(),
+        8,
+        true,
+        3,
+    )
+    .err()
+    .expect("refused")
+    .to_string();
+    assert!(e.contains("min_adopt_accuracy"), "{e}");
 }

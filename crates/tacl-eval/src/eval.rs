@@ -369,8 +369,8 @@ pub fn summarise(
     (groups, by_height)
 }
 
-/// The mean final sampler energy of the run's last curriculum update at or
-/// before `iteration` (`curriculum/update_*.json`).
+/// The mean final sampler energy of the run's last adopted curriculum update
+/// at or before `iteration` (`curriculum/update_*.json`).
 pub fn sampler_energy_at(run_dir: &Path, iteration: u64) -> Option<f64> {
     let rd = std::fs::read_dir(run_dir.join("curriculum")).ok()?;
     let mut best: Option<(u64, f64)> = None;
@@ -382,6 +382,10 @@ pub fn sampler_energy_at(run_dir: &Path, iteration: u64) -> Option<f64> {
             continue;
         };
         let log = &v["log"];
+        // An update that kept its old set ran no sampler.
+        if log["adopted"].as_bool() == Some(false) {
+            continue;
+        }
         let (Some(it), Some(en)) = (
             log["iteration"].as_u64(),
             log["sampler"]["final_energy"].as_f64(),
@@ -446,7 +450,7 @@ pub fn evaluate(
     let flat_segment_ends = SegmentEnds::count(&segments, |s| {
         let w = &trials[s.trajectory_id as usize].waypoints_m;
         let i = s.segment as usize;
-        crate::report::crossed_height_m(&map, w[i], w[i + 1]) < FLAT_CROSSING_M
+        map.range_along_m(w[i], w[i + 1]) < FLAT_CROSSING_M
     });
     if let Some(b) = &bar {
         b.finish_and_clear();

@@ -279,7 +279,7 @@ fn frontier_rows(name: &str, run_dir: &Path, map: &HeightMap) -> String {
             else {
                 continue;
             };
-            let k = crossed_bin(crossed_height_m(map, a, b));
+            let k = crossed_bin(map.range_along_m(a, b));
             count[k] += 1;
             fails[k] += usize::from(f);
         }
@@ -292,7 +292,7 @@ fn frontier_rows(name: &str, run_dir: &Path, map: &HeightMap) -> String {
                 .filter_map(point)
                 .collect();
             for s in w.windows(2) {
-                tasks[crossed_bin(crossed_height_m(map, s[0], s[1]))] += 1;
+                tasks[crossed_bin(map.range_along_m(s[0], s[1]))] += 1;
             }
         }
         let n_tasks = tasks.iter().sum::<usize>().max(1);
@@ -332,12 +332,14 @@ fn crossed_bin_labels() -> Vec<String> {
         .collect()
 }
 
-/// Rows of the per-update bin table: up to eight updates spread over the run.
-fn bins_rows(name: &str, shares: &[Vec<(f64, f64)>]) -> String {
+/// Rows of the per-update bin table: up to eight updates spread over the run,
+/// each iteration followed by its note (" (start)", " (kept)" or "").
+fn bins_rows(name: &str, shares: &[Vec<(f64, f64)>], notes: &[&str]) -> String {
     let n = shares.first().map_or(0, Vec::len);
     let mut rows = String::new();
     for i in spread(&(0..n).collect::<Vec<_>>(), 8) {
-        let _ = write!(rows, "| {name}, {:.0} |", shares[0][i].0);
+        let note = notes.get(i).copied().unwrap_or("");
+        let _ = write!(rows, "| {name}, {:.0}{note} |", shares[0][i].0);
         for s in shares {
             let _ = write!(rows, " {:.0} % |", 100.0 * s[i].1);
         }
@@ -360,21 +362,6 @@ fn frontier_table(rows: &str) -> String {
          segments (tasks).\n\n| run |{head}\n|---|{}\n{rows}",
         "---|".repeat(nb)
     )
-}
-
-/// Height range crossed along a segment (max minus min of the map on its
-/// centre line, sampled every cell), m.
-pub fn crossed_height_m(map: &HeightMap, a: [f32; 2], b: [f32; 2]) -> f32 {
-    let len = (b[0] - a[0]).hypot(b[1] - a[1]);
-    let n = ((len / map.cell_m()).ceil() as usize).max(1);
-    let (mut lo, mut hi) = (f32::MAX, f32::MIN);
-    for k in 0..=n {
-        let t = k as f32 / n as f32;
-        let h = map.sample_bilinear(a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]));
-        lo = lo.min(h);
-        hi = hi.max(h);
-    }
-    hi - lo
 }
 
 /// One saved curriculum update of a run.
@@ -409,10 +396,17 @@ pub fn read_updates(run_dir: &Path) -> Vec<SavedUpdate> {
 /// difficulty (turbo: blue easy, red hard).
 pub fn draw_sampled(map: &HeightMap, u: &SavedUpdate, path: &Path) -> Result<()> {
     let mut ov = Overlay::default();
-    for (t, d) in u.trajectories.iter().zip(&u.difficulties) {
-        for (w, di) in t.waypoints_m.windows(2).zip(d) {
-            let c = colorous::TURBO.eval_continuous(f64::from(di.clamp(0.0, 1.0)));
-            ov.paths.push((vec![w[0], w[1]], [c.r, c.g, c.b]));
+    for (i, t) in u.trajectories.iter().enumerate() {
+        for (k, w) in t.waypoints_m.windows(2).enumerate() {
+            // The start set has no evaluator yet: white.
+            let rgb = match u.difficulties.get(i).and_then(|d| d.get(k)) {
+                Some(di) => {
+                    let c = colorous::TURBO.eval_continuous(f64::from(di.clamp(0.0, 1.0)));
+                    [c.r, c.g, c.b]
+                }
+                None => [255, 255, 255],
+            };
+            ov.paths.push((vec![w[0], w[1]], rgb));
         }
     }
     let img = render(map, &ov, 1400);
@@ -442,6 +436,18 @@ fn chart(
         540,
     )?;
     Ok(())
+}
+
+/// How a saved update is marked in the tables: the start set, an update that
+/// kept the old set (its evaluator not yet trusted), or a sampled set.
+fn update_note(u: &SavedUpdate) -> &'static str {
+    if u.log["trigger"].as_str() == Some("start") {
+        " (start)"
+    } else if u.log["adopted"].as_bool() == Some(false) {
+        " (kept)"
+    } else {
+        ""
+    }
 }
 
 /// Picks at most `k` evenly spread items, the last always included.
@@ -724,8 +730,11 @@ pub fn write(cfg: &ExperimentConfig, layout: &Layout, runs: &[RunSpec]) -> Resul
         let _ = writeln!(
             md,
             "Sampled task sets over the height map, each segment coloured by the evaluator's predicted \
-             failure probability (blue 0, red 1), at the first, middle and last curriculum update; \
-             and the mean height range the sampled segments cross, update by update.\n"
+             failure probability (blue 0, red 1), at the first, middle and last curriculum update \
+             (the start set, drawn before any evaluator exists, in white); and the mean height \
+             range the sampled segments cross, update by update. \"(kept)\" marks an update whose \
+             evaluator scored below `min_adopt_accuracy` on held-out labels, so that the task set \
+             stayed.\n"
         );
         let mut height_series = Vec::new();
         let mut table = String::new();
@@ -757,16 +766,18 @@ pub fn write(cfg: &ExperimentConfig, layout: &Layout, runs: &[RunSpec]) -> Resul
             // set's segments, update by update.
             let nb = CROSSED_BINS_M.len() - 1;
             let mut shares: Vec<Vec<(f64, f64)>> = vec![Vec::new(); nb];
+            let mut notes = Vec::new();
             let _ = write!(table, "| {} |", r.name);
             for u in &updates {
                 let it = u.log["iteration"].as_u64().unwrap_or(0) as f64;
+                notes.push(update_note(u));
                 let segs: Vec<f32> = u
                     .trajectories
                     .iter()
                     .flat_map(|t| {
                         t.waypoints_m
                             .windows(2)
-                            .map(|w| crossed_height_m(&terrain.map, w[0], w[1]))
+                            .map(|w| terrain.map.range_along_m(w[0], w[1]))
                     })
                     .collect();
                 let mean_h =
@@ -779,19 +790,16 @@ pub fn write(cfg: &ExperimentConfig, layout: &Layout, runs: &[RunSpec]) -> Resul
                 for (k, c) in count.iter().enumerate() {
                     shares[k].push((it, *c as f64 / segs.len().max(1) as f64));
                 }
-                let _ = write!(
-                    table,
-                    " {it:.0}: {mean_h:.3} m, d {:.2} |",
-                    u.log["mean_predicted_difficulty"]
-                        .as_f64()
-                        .unwrap_or(f64::NAN)
-                );
-                dp.push((
-                    it,
-                    u.log["mean_predicted_difficulty"]
-                        .as_f64()
-                        .unwrap_or(f64::NAN),
-                ));
+                let note = update_note(u);
+                match u.log["mean_predicted_difficulty"].as_f64() {
+                    Some(d) => {
+                        let _ = write!(table, " {it:.0}{note}: {mean_h:.3} m, d {d:.2} |");
+                        dp.push((it, d));
+                    }
+                    None => {
+                        let _ = write!(table, " {it:.0}{note}: {mean_h:.3} m |");
+                    }
+                }
             }
             let _ = writeln!(table);
             let labels = crossed_bin_labels();
@@ -812,7 +820,7 @@ pub fn write(cfg: &ExperimentConfig, layout: &Layout, runs: &[RunSpec]) -> Resul
                 true,
             )?;
             let _ = writeln!(md, "![{} task set by height](figures/{name})\n", r.name);
-            let _ = writeln!(bins_table, "{}", bins_rows(&r.name, &shares));
+            let _ = writeln!(bins_table, "{}", bins_rows(&r.name, &shares, &notes));
             height_series.push(Series {
                 label: r.name.clone(),
                 points: hp,

@@ -195,6 +195,26 @@ impl HeightMap {
         bottom + fy * (top - bottom)
     }
 
+    /// Height range crossed along the straight line from `a_m` to `b_m`: the
+    /// largest minus the smallest height on it, sampled every cell (the
+    /// curriculum's and the report's measure of how much terrain a segment
+    /// crosses).
+    pub fn range_along_m(&self, a_m: [f32; 2], b_m: [f32; 2]) -> f32 {
+        let len = (b_m[0] - a_m[0]).hypot(b_m[1] - a_m[1]);
+        let n = ((len / self.cell_m).ceil() as usize).max(1);
+        let (mut lo, mut hi) = (f32::MAX, f32::MIN);
+        for k in 0..=n {
+            let t = k as f32 / n as f32;
+            let h = self.sample_bilinear(
+                a_m[0] + t * (b_m[0] - a_m[0]),
+                a_m[1] + t * (b_m[1] - a_m[1]),
+            );
+            lo = lo.min(h);
+            hi = hi.max(h);
+        }
+        hi - lo
+    }
+
     /// The height-scan lookup of Extreme Parkour (reference section 2.4): floor
     /// the grid coordinates, clamp to `[0, n - 2]`, and return the minimum of the
     /// sample and its +x and +y neighbours. Taking the minimum keeps a scan point

@@ -67,6 +67,19 @@ impl TrainingTasks for TaclTasks {
     }
 
     fn end_iteration(&mut self, iteration: u64) -> Result<Option<serde_json::Value>> {
+        let dir = self.run_dir.join("curriculum");
+        let start = dir.join("update_0000.json");
+        if self.tacl.updates() == 0 && !start.exists() {
+            // The start set, so that the figures show where the curriculum
+            // began; no evaluator scores it yet.
+            std::fs::create_dir_all(&dir).map_err(|e| TrainError::io(&dir, e))?;
+            let body = serde_json::json!({
+                "log": {"update": 0, "iteration": 0, "trigger": "start", "adopted": true},
+                "trajectories": self.tacl.tasks(),
+                "difficulties": [],
+            });
+            crate::runner::write_atomic(&start, &body.to_string())?;
+        }
         let Some(log) = self
             .tacl
             .maybe_update(iteration)
@@ -75,7 +88,6 @@ impl TrainingTasks for TaclTasks {
             return Ok(None);
         };
         // The sampled task set of every update, for the figures.
-        let dir = self.run_dir.join("curriculum");
         std::fs::create_dir_all(&dir).map_err(|e| TrainError::io(&dir, e))?;
         let path = dir.join(format!("update_{:04}.json", log.update));
         let body = serde_json::json!({
