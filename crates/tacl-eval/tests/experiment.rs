@@ -125,6 +125,17 @@ margin_m = 1.0"#
         figs.iter().any(|f| f.starts_with("sampled-tacl-seed1-")),
         "no sampled task set of the TACL run: {figs:?}"
     );
+    // The start set (before any update) is saved and drawn, and its row says so.
+    assert!(
+        out.join("runs/tacl-seed1/curriculum/update_0000.json")
+            .is_file()
+    );
+    assert!(
+        figs.iter()
+            .any(|f| f == "sampled-tacl-seed1-iteration000000.png"),
+        "no start set: {figs:?}"
+    );
+    assert!(report.contains("| tacl-seed1, 0 (start) |"), "{report}");
     for f in &figs {
         let p = out.join("figures").join(f);
         let img = image::open(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
