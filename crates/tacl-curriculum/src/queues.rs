@@ -50,6 +50,16 @@ impl BalancedQueues {
         (self.success.len(), self.failure.len())
     }
 
+    /// The held segments, (successes, failures), oldest first (for a
+    /// checkpoint: the failure queue can hold labels older than any window of
+    /// recent labels).
+    pub fn contents(&self) -> (Vec<SegmentRef>, Vec<SegmentRef>) {
+        (
+            self.success.iter().copied().collect(),
+            self.failure.iter().copied().collect(),
+        )
+    }
+
     /// A balanced training set: the newest `min(successes, failures)` of each
     /// class, with labels (true = failed).
     pub fn balanced(&self) -> Vec<(SegmentRef, bool)> {

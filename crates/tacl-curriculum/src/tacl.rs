@@ -253,6 +253,18 @@ pub struct TaclState {
     /// Logit shift of the prior correction at the last update.
     #[serde(default)]
     pub prior_logit_shift: f32,
+    /// The success queue, oldest first. Empty in checkpoints written before
+    /// 2026-12-15, which rebuilt the queues from `labels`: that lost the
+    /// failures older than the label window, so a resumed run fitted its next
+    /// evaluator on other labels than an uninterrupted one.
+    #[serde(default)]
+    pub success_queue: Vec<SegmentRef>,
+    /// The failure queue, oldest first.
+    #[serde(default)]
+    pub failure_queue: Vec<SegmentRef>,
+    /// Id of the next trajectory handed out.
+    #[serde(default)]
+    pub next_id: u64,
 }
 
 /// The loop.
@@ -623,6 +635,7 @@ impl Tacl {
     /// The state a checkpoint keeps (the model weights go through
     /// [`Self::save_model`]).
     pub fn state(&self) -> TaclState {
+        let (success_queue, failure_queue) = self.queues.contents();
         TaclState {
             tasks: self.tasks.clone(),
             labels: self.labels.iter().copied().collect(),
@@ -631,6 +644,9 @@ impl Tacl {
             fitted: self.fitted,
             completions: self.completions.iter().copied().collect(),
             prior_logit_shift: self.shift,
+            success_queue,
+            failure_queue,
+            next_id: self.next_id,
         }
     }
 
@@ -639,10 +655,20 @@ impl Tacl {
         self.tasks = s.tasks;
         self.queues = BalancedQueues::new(self.cfg.queue_size).expect("validated size");
         self.labels.clear();
+        let saved_queues = !(s.success_queue.is_empty() && s.failure_queue.is_empty());
         for (seg, failed) in s.labels {
-            self.queues.push(seg, failed);
+            if !saved_queues {
+                self.queues.push(seg, failed);
+            }
             self.labels.push_back((seg, failed));
         }
+        for seg in s.success_queue {
+            self.queues.push(seg, false);
+        }
+        for seg in s.failure_queue {
+            self.queues.push(seg, true);
+        }
+        self.next_id = s.next_id;
         self.last_update = s.last_update;
         self.updates = s.updates;
         self.fitted = s.fitted;
