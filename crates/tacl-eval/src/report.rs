@@ -727,14 +727,27 @@ pub fn write(cfg: &ExperimentConfig, layout: &Layout, runs: &[RunSpec]) -> Resul
         .collect();
     if !tacl_runs.is_empty() {
         let _ = writeln!(md, "## What the curriculum sampled\n");
+        let notes: Vec<&str> = tacl_runs
+            .iter()
+            .flat_map(|r| read_updates(&layout.run_dir(&r.name)))
+            .map(|u| update_note(&u))
+            .collect();
         let _ = writeln!(
             md,
             "Sampled task sets over the height map, each segment coloured by the evaluator's predicted \
-             failure probability (blue 0, red 1), at the first, middle and last curriculum update \
-             (the start set, drawn before any evaluator exists, in white); and the mean height \
-             range the sampled segments cross, update by update. \"(kept)\" marks an update whose \
-             evaluator scored below `min_adopt_accuracy` on held-out labels, so that the task set \
-             stayed.\n"
+             failure probability (blue 0, red 1), at the first, middle and last curriculum update{}; \
+             and the mean height range the sampled segments cross, update by update.{}\n",
+            if notes.contains(&" (start)") {
+                " (the start set, drawn before any evaluator exists, in white)"
+            } else {
+                ""
+            },
+            if notes.contains(&" (kept)") {
+                " \"(kept)\" marks an update whose evaluator scored below `min_adopt_accuracy` on \
+                 held-out labels, so that the task set stayed."
+            } else {
+                ""
+            }
         );
         let mut height_series = Vec::new();
         let mut table = String::new();
