@@ -10,11 +10,11 @@ use tacl_terrain::generate::map_a::{MapAConfig, generate};
 use tacl_terrain::{TerrainLayers, TraversabilityConfig};
 
 mod common;
-use common::fill_labels;
+use common::{fill_labels, torch_turn};
 
 #[test]
 fn an_update_refits_and_samples_feasible_tasks_and_the_state_round_trips() {
-    tacl_learn::tch::manual_seed(1);
+    let _turn = torch_turn(1);
     let map = generate(&MapAConfig::default(), 1).unwrap().map;
     let layers = TerrainLayers::compute(&map, &TraversabilityConfig::default()).unwrap();
     let energy = HardEnergy::new(
@@ -91,7 +91,7 @@ fn an_update_refits_and_samples_feasible_tasks_and_the_state_round_trips() {
 
 #[test]
 fn an_easy_start_and_an_untrusted_evaluator_keep_the_task_set_on_flat_ground() {
-    tacl_learn::tch::manual_seed(1);
+    let _turn = torch_turn(1);
     let map = generate(&MapAConfig::default(), 1).unwrap().map;
     let layers = TerrainLayers::compute(&map, &TraversabilityConfig::default()).unwrap();
     let energy = HardEnergy::new(

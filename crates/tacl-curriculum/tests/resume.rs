@@ -1,7 +1,6 @@
 //! Resuming the loop: a restored state holds the same label queues (the
 //! failure queue keeps labels older than the state's window of recent
-//! labels) and makes the same update from the same draws. Alone in its file,
-//! so that no other test draws from libtorch's global generator meanwhile.
+//! labels) and makes the same update from the same draws.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -13,10 +12,11 @@ use tacl_terrain::generate::map_a::{MapAConfig, generate};
 use tacl_terrain::{TerrainLayers, TraversabilityConfig};
 
 mod common;
-use common::fill_labels;
+use common::{fill_labels, torch_turn};
 
 #[test]
 fn a_restored_loop_holds_the_same_queues_and_makes_the_same_update() {
+    let _turn = torch_turn(1);
     let map = generate(&MapAConfig::default(), 1).unwrap().map;
     let layers = TerrainLayers::compute(&map, &TraversabilityConfig::default()).unwrap();
     let energy = HardEnergy::new(

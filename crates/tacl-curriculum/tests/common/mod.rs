@@ -6,6 +6,17 @@ use tacl_curriculum::synthetic::CapabilityModel;
 use tacl_curriculum::tacl::Tacl;
 use tacl_descriptors::SegmentRef;
 
+/// libtorch's generator is global to the process (the CVAE's fit draws from
+/// it): the tests of one binary take turns, each seeding it first.
+pub static TORCH: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// Takes the turn and seeds libtorch's generator.
+pub fn torch_turn(seed: i64) -> std::sync::MutexGuard<'static, ()> {
+    let g = TORCH.lock().unwrap_or_else(|e| e.into_inner());
+    tacl_learn::tch::manual_seed(seed);
+    g
+}
+
 /// Runs episodes of 8 environments, labelled by the known-answer capability
 /// model, until both queues hold `n` labels.
 pub fn fill_labels(t: &mut Tacl, map: &tacl_terrain::HeightMap, n: usize) {
