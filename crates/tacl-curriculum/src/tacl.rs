@@ -517,43 +517,48 @@ impl Tacl {
         };
         let min_acc = f64::from(self.cfg.min_adopt_accuracy);
         let adopted = min_acc <= 0.0 || accuracy.is_some_and(|a| a >= min_acc);
-        if !adopted {
-            return Ok(Some(self.keep_tasks(
-                iteration,
-                trigger,
-                completion,
-                train.len(),
-                (accuracy_before, accuracy, calibration_error),
-                label_failure_rate,
-                t0,
-            )));
-        }
-        let seed = self.rng.random();
-        let sampled = sampler::run(
-            &self.energy,
-            &self.cfg.descriptors,
-            &Scorer(self.model.as_ref(), self.shift),
-            &self.tasks,
-            &self.cfg.sampler,
-            seed,
-        )?;
-        // Infeasible final states are replaced by random feasible ones.
-        let mut tasks = sampled.trajectories.clone();
-        for t in tasks.iter_mut() {
-            if !self.energy.is_feasible(t) {
-                *t = self
-                    .random
-                    .sample(&mut self.rng)
-                    .map_err(|e| config_err("tasks", e.to_string()))?;
+        let (stats, difficulties) = if adopted {
+            let seed = self.rng.random();
+            let sampled = sampler::run(
+                &self.energy,
+                &self.cfg.descriptors,
+                &Scorer(self.model.as_ref(), self.shift),
+                &self.tasks,
+                &self.cfg.sampler,
+                seed,
+            )?;
+            // Infeasible final states are replaced by random feasible ones.
+            let mut tasks = sampled.trajectories;
+            for t in tasks.iter_mut() {
+                if !self.energy.is_feasible(t) {
+                    *t = self
+                        .random
+                        .sample(&mut self.rng)
+                        .map_err(|e| config_err("tasks", e.to_string()))?;
+                }
             }
-        }
-        self.tasks = tasks;
+            self.tasks = tasks;
+            (sampled.stats, sampled.difficulties)
+        } else {
+            // The evaluator is not trusted yet: the set stays, scored by the
+            // refitted model for the log.
+            let d = self
+                .tasks
+                .iter()
+                .map(|t| {
+                    let segs: Vec<SegmentRef> = (0..t.num_segments())
+                        .map(|i| SegmentRef::of(t, i))
+                        .collect();
+                    self.predict_segments(&segs)
+                })
+                .collect();
+            (SamplerStats::default(), d)
+        };
         self.last_update = iteration;
         self.updates += 1;
         self.completions.clear();
-        let n_seg: usize = sampled.difficulties.iter().map(Vec::len).sum();
-        let mean_d = sampled
-            .difficulties
+        let n_seg: usize = difficulties.iter().map(Vec::len).sum();
+        let mean_d = difficulties
             .iter()
             .flatten()
             .map(|&d| d as f64)
@@ -563,73 +568,20 @@ impl Tacl {
             update: self.updates,
             iteration,
             trigger: trigger.into(),
-            adopted: true,
+            adopted,
             completion,
             train_labels: train.len(),
             accuracy_before,
             accuracy,
             calibration_error,
-            sampler: sampled.stats.clone(),
-            mean_predicted_difficulty: mean_d,
-            label_failure_rate,
-            prior_logit_shift: self.shift,
-            seconds: t0.elapsed().as_secs_f64(),
-            trajectories: self.tasks.clone(),
-            difficulties: sampled.difficulties,
-        }))
-    }
-
-    /// An update whose evaluator is not trusted yet: the task set stays, scored
-    /// by the refitted model for the log.
-    #[allow(clippy::too_many_arguments)]
-    fn keep_tasks(
-        &mut self,
-        iteration: u64,
-        trigger: &str,
-        completion: f64,
-        train_labels: usize,
-        (accuracy_before, accuracy, calibration_error): (Option<f64>, Option<f64>, Option<f64>),
-        label_failure_rate: f64,
-        t0: Instant,
-    ) -> UpdateLog {
-        let difficulties: Vec<Vec<f32>> = self
-            .tasks
-            .iter()
-            .map(|t| {
-                let segs: Vec<SegmentRef> = (0..t.num_segments())
-                    .map(|i| SegmentRef::of(t, i))
-                    .collect();
-                self.predict_segments(&segs)
-            })
-            .collect();
-        let n_seg: usize = difficulties.iter().map(Vec::len).sum();
-        let mean_d = difficulties
-            .iter()
-            .flatten()
-            .map(|&d| d as f64)
-            .sum::<f64>()
-            / n_seg.max(1) as f64;
-        self.last_update = iteration;
-        self.updates += 1;
-        self.completions.clear();
-        UpdateLog {
-            update: self.updates,
-            iteration,
-            trigger: trigger.into(),
-            adopted: false,
-            completion,
-            train_labels,
-            accuracy_before,
-            accuracy,
-            calibration_error,
-            sampler: SamplerStats::default(),
+            sampler: stats,
             mean_predicted_difficulty: mean_d,
             label_failure_rate,
             prior_logit_shift: self.shift,
             seconds: t0.elapsed().as_secs_f64(),
             trajectories: self.tasks.clone(),
             difficulties,
-        }
+        }))
     }
 
     /// The state a checkpoint keeps (the model weights go through

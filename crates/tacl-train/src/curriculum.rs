@@ -19,6 +19,8 @@ pub struct TaclTasks {
     tacl: Tacl,
     name: &'static str,
     run_dir: PathBuf,
+    /// Whether `curriculum/update_0000.json` (the start set) is written.
+    start_saved: bool,
 }
 
 impl TaclTasks {
@@ -28,6 +30,7 @@ impl TaclTasks {
             tacl,
             name: if cvae { "tacl" } else { "tacl-nocvae" },
             run_dir: run_dir.to_path_buf(),
+            start_saved: false,
         }
     }
 }
@@ -69,7 +72,7 @@ impl TrainingTasks for TaclTasks {
     fn end_iteration(&mut self, iteration: u64) -> Result<Option<serde_json::Value>> {
         let dir = self.run_dir.join("curriculum");
         let start = dir.join("update_0000.json");
-        if self.tacl.updates() == 0 && !start.exists() {
+        if !self.start_saved && self.tacl.updates() == 0 && !start.exists() {
             // The start set, so that the figures show where the curriculum
             // began; no evaluator scores it yet.
             std::fs::create_dir_all(&dir).map_err(|e| TrainError::io(&dir, e))?;
@@ -80,6 +83,7 @@ impl TrainingTasks for TaclTasks {
             });
             crate::runner::write_atomic(&start, &body.to_string())?;
         }
+        self.start_saved = true;
         let Some(log) = self
             .tacl
             .maybe_update(iteration)
