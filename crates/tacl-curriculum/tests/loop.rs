@@ -3,45 +3,18 @@
 //! capability model, and an update refits the evaluator and replaces the task
 //! set with feasible sampled trajectories of moderate predicted difficulty.
 
-use tacl_curriculum::tacl::{Tacl, TaclConfig};
+use tacl_curriculum::tacl::TaclConfig;
 use tacl_descriptors::SegmentRef;
-use tacl_tasks::{FeasibilityConfig, HardEnergy, SamplerConfig};
-use tacl_terrain::generate::map_a::{MapAConfig, generate};
-use tacl_terrain::{TerrainLayers, TraversabilityConfig};
 
 mod common;
-use common::{fill_labels, torch_turn};
+use common::{fill_labels, map_a, new_loop, quick_config, torch_turn};
 
 #[test]
 fn an_update_refits_and_samples_feasible_tasks_and_the_state_round_trips() {
     let _turn = torch_turn(1);
-    let map = generate(&MapAConfig::default(), 1).unwrap().map;
-    let layers = TerrainLayers::compute(&map, &TraversabilityConfig::default()).unwrap();
-    let energy = HardEnergy::new(
-        map.clone(),
-        layers.traversable.clone(),
-        FeasibilityConfig::default(),
-    )
-    .unwrap();
-    let mut cfg = TaclConfig {
-        update_every_iterations: 10,
-        min_update_gap_iterations: 5,
-        min_labels_per_class: 128,
-        holdout_fraction: 0.25,
-        ..Default::default()
-    };
-    cfg.sampler.chains = 64;
-    cfg.sampler.iterations = 30;
-    cfg.model.epochs = 40;
-    let mut t = Tacl::new(
-        cfg.clone(),
-        energy.clone(),
-        SamplerConfig::default(),
-        8,
-        true,
-        3,
-    )
-    .unwrap();
+    let (map, energy) = map_a();
+    let cfg = quick_config(128, 64, 30, 40);
+    let mut t = new_loop(cfg.clone(), energy.clone()).unwrap();
     assert_eq!(t.eval_envs(), 2);
     // Too early, and too few labels: nothing happens.
     assert!(t.maybe_update(3).unwrap().is_none());
@@ -77,7 +50,7 @@ fn an_update_refits_and_samples_feasible_tasks_and_the_state_round_trips() {
     let w = dir.path().join("cvae.safetensors");
     t.save_model(&w).unwrap();
     let state = t.state();
-    let mut u = Tacl::new(cfg, energy, SamplerConfig::default(), 8, true, 3).unwrap();
+    let mut u = new_loop(cfg, energy).unwrap();
     u.restore(serde_json::from_str(&serde_json::to_string(&state).unwrap()).unwrap());
     u.load_model(&w).unwrap();
     assert_eq!(u.tasks(), t.tasks());
@@ -92,56 +65,30 @@ fn an_update_refits_and_samples_feasible_tasks_and_the_state_round_trips() {
 #[test]
 fn an_easy_start_and_an_untrusted_evaluator_keep_the_task_set_on_flat_ground() {
     let _turn = torch_turn(1);
-    let map = generate(&MapAConfig::default(), 1).unwrap().map;
-    let layers = TerrainLayers::compute(&map, &TraversabilityConfig::default()).unwrap();
-    let energy = HardEnergy::new(
-        map.clone(),
-        layers.traversable,
-        FeasibilityConfig::default(),
-    )
-    .unwrap();
+    let (map, energy) = map_a();
     let crossed = |t: &tacl_tasks::Trajectory| {
         t.waypoints_m
             .windows(2)
             .map(|w| map.range_along_m(w[0], w[1]))
             .fold(0.0f32, f32::max)
     };
-    let mut cfg = TaclConfig {
-        update_every_iterations: 10,
-        min_update_gap_iterations: 5,
-        min_labels_per_class: 64,
-        holdout_fraction: 0.25,
+    let cfg = TaclConfig {
         initial_max_crossed_m: 0.05,
         // No evaluator reaches this on noisy labels: every update is kept.
         min_adopt_accuracy: 0.999,
-        ..Default::default()
+        ..quick_config(64, 64, 10, 5)
     };
-    cfg.sampler.chains = 64;
-    cfg.sampler.iterations = 10;
-    cfg.model.epochs = 5;
-    let mut t = Tacl::new(
-        cfg.clone(),
-        energy.clone(),
-        SamplerConfig::default(),
-        8,
-        true,
-        3,
-    )
-    .unwrap();
+    let mut t = new_loop(cfg.clone(), energy.clone()).unwrap();
     let start = t.tasks().to_vec();
     assert_eq!(start.len(), 64);
     assert!(start.iter().all(|tr| crossed(tr) <= 0.05));
     // The paper's random start crosses platforms.
-    let any = Tacl::new(
+    let any = new_loop(
         TaclConfig {
             initial_max_crossed_m: 0.0,
             ..cfg.clone()
         },
         energy.clone(),
-        SamplerConfig::default(),
-        8,
-        true,
-        3,
     )
     .unwrap();
     assert!(any.tasks().iter().any(|tr| crossed(tr) > 0.05));
@@ -166,16 +113,12 @@ fn an_easy_start_and_an_untrusted_evaluator_keep_the_task_set_on_flat_ground() {
     assert!(t.maybe_update(20).unwrap().is_some());
 
     // A gate without held-out labels is refused, naming the field.
-    let e = Tacl::new(
+    let e = new_loop(
         TaclConfig {
             holdout_fraction: 0.0,
             ..cfg
         },
         energy,
-        SamplerConfig::default(),
-        8,
-        true,
-        3,
     )
     .err()
     .expect("refused")

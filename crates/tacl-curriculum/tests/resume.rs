@@ -7,47 +7,21 @@ use rand_chacha::ChaCha8Rng;
 use tacl_curriculum::synthetic::CapabilityModel;
 use tacl_curriculum::tacl::{Tacl, TaclConfig};
 use tacl_descriptors::SegmentRef;
-use tacl_tasks::{FeasibilityConfig, HardEnergy, SamplerConfig};
-use tacl_terrain::generate::map_a::{MapAConfig, generate};
-use tacl_terrain::{TerrainLayers, TraversabilityConfig};
 
 mod common;
-use common::{fill_labels, torch_turn};
+use common::{fill_labels, map_a, new_loop, quick_config, torch_turn};
 
 #[test]
 fn a_restored_loop_holds_the_same_queues_and_makes_the_same_update() {
     let _turn = torch_turn(1);
-    let map = generate(&MapAConfig::default(), 1).unwrap().map;
-    let layers = TerrainLayers::compute(&map, &TraversabilityConfig::default()).unwrap();
-    let energy = HardEnergy::new(
-        map.clone(),
-        layers.traversable,
-        FeasibilityConfig::default(),
-    )
-    .unwrap();
+    let (map, energy) = map_a();
     // Small queues, so that the failure queue keeps labels older than the
     // window of recent labels (2 x queue_size) that the state also holds.
-    let mut cfg = TaclConfig {
-        update_every_iterations: 10,
-        min_update_gap_iterations: 5,
-        min_labels_per_class: 32,
+    let cfg = TaclConfig {
         queue_size: 64,
-        holdout_fraction: 0.25,
-        ..Default::default()
+        ..quick_config(32, 32, 10, 5)
     };
-    cfg.sampler.chains = 32;
-    cfg.sampler.iterations = 10;
-    cfg.model.epochs = 5;
-    let new = || {
-        Tacl::new(
-            cfg.clone(),
-            energy.clone(),
-            SamplerConfig::default(),
-            8,
-            true,
-            3,
-        )
-    };
+    let new = || new_loop(cfg.clone(), energy.clone());
     let mut t = new().unwrap();
     fill_labels(&mut t, &map, 64);
     // ... and then as many labels again as the window.
