@@ -312,13 +312,15 @@ pub fn run(cfg: &ExperimentConfig, out: &Path, progress: bool) -> Result<crate::
         if finished(&dir, cfg.env_steps) {
             eprintln!("{}: trained ({}), skipping", r.name, dir.display());
         } else {
-            let resume = Checkpoints::new(&dir).latest().is_some();
-            eprintln!(
-                "{}: training {} env steps{}",
-                r.name,
-                cfg.env_steps,
-                if resume { " (resuming)" } else { "" }
-            );
+            // A run killed before its first checkpoint left its folder (and
+            // configuration) behind: resuming it starts it over.
+            let resume = dir.join("config.toml").is_file();
+            let note = match Checkpoints::new(&dir).latest() {
+                Some(_) => " (resuming)",
+                None if resume => " (starting over: no checkpoint yet)",
+                None => "",
+            };
+            eprintln!("{}: training {} env steps{note}", r.name, cfg.env_steps);
             let mut c = r.config.clone();
             c.runner.progress = progress;
             tacl_train::train(

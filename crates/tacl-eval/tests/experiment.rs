@@ -228,7 +228,17 @@ border_m = 1.0"#
     );
     let cfg = ExperimentConfig::parse(&text, dir.path()).unwrap();
     let out = dir.path().join("exp");
+    // The run was killed before its first checkpoint: its folder holds only
+    // its configuration, and the experiment starts it over.
+    let run = &cfg.runs().unwrap()[0];
+    let run_dir = out.join("runs").join(&run.name);
+    tacl_train::runner::prepare_run_dir(Some(&run.config), &run_dir, false).unwrap();
     let s = experiment::run(&cfg, &out, false).unwrap();
+    assert!(
+        run_dir
+            .join("checkpoints/ckpt_00000002/state.json")
+            .is_file()
+    );
     assert_eq!(s.methods["hcl"].trials, 4 * 2);
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(
