@@ -9,7 +9,8 @@ Kept: experiment.toml, evals/, and for every run its config.toml,
 metrics.jsonl, curriculum/, the newest checkpoint, and every checkpoint at
 `eval_every_iterations` that still lacks an evaluation of some protocol.
 Dropped: tb/ (a resumed run starts a new event file), report and figures (the
-experiment rewrites them), checkpoints already evaluated.
+experiment rewrites them), checkpoints already evaluated, runs without a
+checkpoint (they start over).
 
     python3 scripts/experiment-snapshot.py out/study docs/results/wip/study
 """
@@ -46,6 +47,15 @@ def main():
     if (exp / "evals").is_dir():
         shutil.copytree(exp / "evals", tmp / "evals")
     for run in sorted((exp / "runs").glob("*")):
+        ckpts = sorted(
+            (int(c.name.split("_")[1]), c)
+            for c in (run / "checkpoints").glob("ckpt_*")
+            if (c / "state.json").is_file()
+        )
+        if not ckpts:
+            # Nothing to resume from: the experiment starts such a run over.
+            print(f"{run.name}: no checkpoint yet, left out")
+            continue
         out = tmp / "runs" / run.name
         out.mkdir(parents=True)
         for f in ("config.toml", "metrics.jsonl"):
@@ -53,11 +63,6 @@ def main():
                 shutil.copy2(run / f, out / f)
         if (run / "curriculum").is_dir():
             shutil.copytree(run / "curriculum", out / "curriculum")
-        ckpts = sorted(
-            (int(c.name.split("_")[1]), c)
-            for c in (run / "checkpoints").glob("ckpt_*")
-            if (c / "state.json").is_file()
-        )
         for i, (it, c) in enumerate(ckpts):
             pending = it % every == 0 and any(
                 not (exp / "evals" / run.name / f"{p}-{it:08}.json").is_file() for p in protocols
