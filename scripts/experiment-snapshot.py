@@ -15,22 +15,19 @@ checkpoint (they start over).
     python3 scripts/experiment-snapshot.py out/study docs/results/wip/study
 """
 
-import re
 import shutil
 import sys
+import tomllib
 from pathlib import Path
 
 
 def protocols_and_every(exp: Path):
-    text = (exp / "experiment.toml").read_text()
-    m = re.search(r"^protocols\s*=\s*\[([^\]]*)\]", text, re.M)
-    if not m:
-        sys.exit(f"error: {exp / 'experiment.toml'}: no `protocols` list")
-    protocols = re.findall(r'"([^"]+)"', m.group(1))
-    e = re.search(r"^eval_every_iterations\s*=\s*(\d+)", text, re.M)
-    if not e:
-        sys.exit(f"error: {exp / 'experiment.toml'}: no `eval_every_iterations`")
-    return protocols, int(e.group(1))
+    path = exp / "experiment.toml"
+    try:
+        cfg = tomllib.loads(path.read_text())
+        return cfg["protocols"], int(cfg["eval_every_iterations"])
+    except (tomllib.TOMLDecodeError, KeyError, ValueError) as e:
+        sys.exit(f"error: {path}: {e!r} (expected the experiment.toml that `tacl experiment` writes)")
 
 
 def main():
