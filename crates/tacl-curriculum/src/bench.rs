@@ -10,8 +10,8 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 use tacl_descriptors::{DescriptorBatch, DescriptorConfig, SegmentRef, describe, segments_of};
-use tacl_learn::tch::Device;
 use tacl_tasks::{HardEnergy, RandomFeasibleSampler, SamplerConfig, Trajectory};
+use tch::Device;
 
 use crate::Result;
 use crate::models::{

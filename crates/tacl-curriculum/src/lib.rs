@@ -4,7 +4,11 @@
 //! * [`queues`]: balanced FIFO queues of labelled segments;
 //! * [`models`]: the CVAE over transition descriptors, the difficulty
 //!   evaluator on its latent mean, and the no-CVAE evaluator of the ablation;
+//! * [`evaluator`]: a model with its descriptors and prior correction, as the
+//!   sampler and an evaluation read it;
 //! * [`sampler`]: the Metropolis-Hastings trajectory sampler;
+//! * [`tacl`]: the loop (settings, state, updates);
+//! * [`records`]: its files (update records, checkpoint state);
 //! * [`hcl`]: the Extreme Parkour level rule (HCL-E);
 //! * [`synthetic`]: a known-answer capability model, only for checking the
 //!   curriculum (never a policy).
@@ -13,9 +17,11 @@
 
 pub mod bench;
 mod cpu_forward;
+pub mod evaluator;
 pub mod hcl;
 pub mod models;
 pub mod queues;
+pub mod records;
 pub mod sampler;
 pub mod synthetic;
 pub mod tacl;
@@ -39,6 +45,25 @@ pub enum CurriculumError {
         /// What is wrong.
         reason: String,
     },
+    /// A checkpoint's curriculum state that cannot be read or written.
+    #[error("checkpoint {}: {reason}", path.display())]
+    Checkpoint {
+        /// The file.
+        path: std::path::PathBuf,
+        /// What is wrong.
+        reason: String,
+    },
+    /// An update record that cannot be written.
+    #[error("{}: {reason}", path.display())]
+    File {
+        /// The file.
+        path: std::path::PathBuf,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A file could not be written atomically.
+    #[error(transparent)]
+    Terrain(#[from] tacl_terrain::TerrainError),
 }
 
 /// Result alias of the curriculum.

@@ -15,8 +15,8 @@ use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use tacl_descriptors::DescriptorBatch;
-use tacl_learn::tch::nn::{self, Module, OptimizerConfig};
-use tacl_learn::tch::{self, Device, Kind, Tensor};
+use tch::nn::{self, Module, OptimizerConfig};
+use tch::{Device, Kind, Tensor};
 
 use crate::cpu_forward::{CpuForward, Linear};
 use crate::{CurriculumError, Result, config_err};
@@ -331,14 +331,6 @@ impl CvaeEvaluator {
         let o = self.enc.forward(&Tensor::cat(&[x, cond], 1));
         let z = self.cfg.latent;
         (o.narrow(1, 0, z), o.narrow(1, z, z).clamp(-10.0, 10.0))
-    }
-
-    /// Latent means of `batch` (what the evaluator reads).
-    pub fn latent_means(&self, batch: &DescriptorBatch) -> Vec<f32> {
-        let (x, c) = inputs(batch, self.vs.device());
-        tch::no_grad(|| {
-            Vec::<f32>::try_from(&self.encode(&x, &c).0.flatten(0, -1)).unwrap_or_default()
-        })
     }
 }
 

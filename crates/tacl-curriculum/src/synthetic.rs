@@ -7,7 +7,7 @@
 //! `turn_weight_m_per_rad` times the absolute turn from the previous segment.
 //! Failure probability: `sigmoid(sharpness_per_m * (difficulty - capability_m))`.
 
-use tacl_descriptors::{SegmentRef, heading_rad, wrap_rad};
+use tacl_descriptors::{SegmentRef, relative_yaw_rad};
 use tacl_terrain::HeightMap;
 
 /// The model.
@@ -58,7 +58,7 @@ impl CapabilityModel {
         }
         let turn = s
             .prev
-            .map(|p| wrap_rad(heading_rad(s.start, s.end) - heading_rad(p, s.start)).abs())
+            .map(|p| relative_yaw_rad(p, s.start, s.end).abs())
             .unwrap_or(0.0);
         worst + self.turn_weight_m_per_rad * turn
     }

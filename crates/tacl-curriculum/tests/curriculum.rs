@@ -9,9 +9,9 @@ use tacl_curriculum::models::{CvaeEvaluator, DifficultyModel, ModelConfig, NoCva
 use tacl_curriculum::queues::BalancedQueues;
 use tacl_curriculum::sampler::{self, McmcConfig, SegmentScorer, mh_accept};
 use tacl_descriptors::{DescriptorBatch, DescriptorConfig, SegmentRef, describe};
-use tacl_learn::tch::Device;
 use tacl_tasks::{FeasibilityConfig, HardEnergy, RandomFeasibleSampler, SamplerConfig};
 use tacl_terrain::{HeightMap, TerrainLayers, TraversabilityConfig};
+use tch::Device;
 
 #[test]
 fn the_prior_correction_maps_balanced_odds_to_the_label_rate() {
@@ -318,10 +318,10 @@ fn model_weights_round_trip_and_the_wrong_shape_is_refused() {
     describe(&map, &d, &segs, &mut b);
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("cvae.safetensors");
-    tacl_learn::tch::manual_seed(1);
+    tch::manual_seed(1);
     let a = CvaeEvaluator::new(d.cells(), ModelConfig::default(), Device::Cpu).unwrap();
     a.save(&p).unwrap();
-    tacl_learn::tch::manual_seed(2);
+    tch::manual_seed(2);
     let mut c = CvaeEvaluator::new(d.cells(), ModelConfig::default(), Device::Cpu).unwrap();
     assert_ne!(a.predict(&b), c.predict(&b));
     c.load(&p).unwrap();
@@ -391,7 +391,7 @@ fn the_cpu_prediction_matches_libtorch() {
         }
         b.m_p[i * c + 7] = 0.5;
     }
-    tacl_learn::tch::manual_seed(4);
+    tch::manual_seed(4);
     let mut m = CvaeEvaluator::new(
         c,
         ModelConfig {

@@ -3,7 +3,7 @@
 //! capability model, and an update refits the evaluator and replaces the task
 //! set with feasible sampled trajectories of moderate predicted difficulty.
 
-use tacl_curriculum::tacl::TaclConfig;
+use tacl_curriculum::tacl::{TaclConfig, Trigger};
 use tacl_descriptors::SegmentRef;
 
 mod common;
@@ -20,18 +20,19 @@ fn an_update_refits_and_samples_feasible_tasks_and_the_state_round_trips() {
     assert!(t.maybe_update(3).unwrap().is_none());
     fill_labels(&mut t, &map, 128);
     assert!(t.maybe_update(4).unwrap().is_none(), "not before the gap");
-    let log = t.maybe_update(10).unwrap().expect("scheduled update");
-    assert_eq!(log.update, 1);
-    assert_eq!(log.trigger, "schedule");
-    assert!(log.adopted);
+    let rec = t.maybe_update(10).unwrap().expect("scheduled update");
+    assert_eq!(rec.log.update, 1);
+    assert_eq!(rec.log.trigger, Trigger::Schedule);
+    assert!(rec.log.adopted);
+    let log = rec.refit().expect("an update refits").clone();
     assert!(log.accuracy.unwrap() > 0.6, "{log:?}");
-    assert_eq!(log.trajectories.len(), 64);
-    assert!(log.trajectories.iter().all(|tr| energy.is_feasible(tr)));
+    assert_eq!(rec.trajectories.len(), 64);
+    assert!(rec.trajectories.iter().all(|tr| energy.is_feasible(tr)));
     assert!(
         (0.05..0.95).contains(&log.mean_predicted_difficulty),
         "{log:?}"
     );
-    assert_eq!(t.tasks(), &log.trajectories[..]);
+    assert_eq!(t.tasks(), &rec.trajectories[..]);
     // The sampler read the evaluator corrected to the labels' failure rate.
     assert!((0.0..0.5).contains(&log.label_failure_rate), "{log:?}");
     let expected = tacl_curriculum::models::prior_logit_shift(log.label_failure_rate);
@@ -40,7 +41,7 @@ fn an_update_refits_and_samples_feasible_tasks_and_the_state_round_trips() {
     // Curriculum environments now draw from the new set.
     let tr = t.next_task(7).unwrap();
     assert!(
-        log.trajectories
+        rec.trajectories
             .iter()
             .any(|x| x.waypoints_m == tr.waypoints_m)
     );
@@ -94,14 +95,14 @@ fn an_easy_start_and_an_untrusted_evaluator_keep_the_task_set_on_flat_ground() {
     assert!(any.tasks().iter().any(|tr| crossed(tr) > 0.05));
 
     fill_labels(&mut t, &map, 64);
-    let log = t.maybe_update(10).unwrap().expect("scheduled update");
-    assert!(!log.adopted, "{log:?}");
-    assert!(log.accuracy.unwrap() < 0.999);
+    let rec = t.maybe_update(10).unwrap().expect("scheduled update");
+    assert!(!rec.log.adopted, "{rec:?}");
+    assert!(rec.refit().unwrap().accuracy.unwrap() < 0.999);
     assert_eq!(t.tasks(), &start[..], "the set stays");
-    assert_eq!(log.trajectories, start);
-    assert_eq!(log.difficulties.len(), 64);
+    assert_eq!(rec.trajectories, start);
+    assert_eq!(rec.difficulties.len(), 64);
     assert!(
-        log.difficulties
+        rec.difficulties
             .iter()
             .flatten()
             .all(|d| (0.0..=1.0).contains(d))

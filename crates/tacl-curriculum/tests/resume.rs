@@ -60,12 +60,13 @@ fn a_restored_loop_holds_the_same_queues_and_makes_the_same_update() {
     u.load_model(&w).unwrap();
     t.reseed(9);
     u.reseed(9);
-    tacl_learn::tch::manual_seed(5);
+    tch::manual_seed(5);
     let a = t.maybe_update(10).unwrap().expect("update");
-    tacl_learn::tch::manual_seed(5);
+    tch::manual_seed(5);
     let b = u.maybe_update(10).unwrap().expect("update");
-    assert_eq!(a.train_labels, b.train_labels);
-    assert_eq!(a.accuracy, b.accuracy);
+    let (fa, fb) = (a.refit().unwrap(), b.refit().unwrap());
+    assert_eq!(fa.train_labels, fb.train_labels);
+    assert_eq!(fa.accuracy, fb.accuracy);
     assert_eq!(a.trajectories, b.trajectories);
 }
 

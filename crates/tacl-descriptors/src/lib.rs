@@ -306,7 +306,11 @@ pub struct SegmentRef {
 impl SegmentRef {
     /// Segment `i` of `t`.
     pub fn of(t: &Trajectory, i: usize) -> Self {
-        let w = &t.waypoints_m;
+        Self::along(&t.waypoints_m, i)
+    }
+
+    /// Segment `i` of the path through waypoints `w`.
+    pub fn along(w: &[[f32; 2]], i: usize) -> Self {
         Self {
             prev: (i > 0).then(|| w[i - 1]),
             start: w[i],
@@ -384,6 +388,20 @@ type Slot<'a> = (
     &'a mut f32,
 );
 
+/// The turn at `start` of a segment `start -> end` that follows one from
+/// `prev`: the descriptor's relative yaw, rad in `[-pi, pi]`.
+pub fn relative_yaw_rad(prev: [f32; 2], start: [f32; 2], end: [f32; 2]) -> f32 {
+    wrap_rad(heading_rad(start, end) - heading_rad(prev, start))
+}
+
+/// The previous-segment half of a trajectory's first segment: no patch
+/// (heights and mask zero) and no turn.
+pub fn clear_previous(h_p: &mut [f32], m_p: &mut [f32], yaw: &mut f32) {
+    h_p.fill(0.0);
+    m_p.fill(0.0);
+    *yaw = 0.0;
+}
+
 /// Describes one segment into one slot of a batch.
 fn describe_into(map: &HeightMap, cfg: &DescriptorConfig, s: &SegmentRef, parts: Slot) {
     let (h_c, m_c, h_p, m_p, yaw) = parts;
@@ -391,13 +409,9 @@ fn describe_into(map: &HeightMap, cfg: &DescriptorConfig, s: &SegmentRef, parts:
     match s.prev {
         Some(p) => {
             patch(map, cfg, p, s.start, h_p, m_p);
-            *yaw = wrap_rad(heading_rad(s.start, s.end) - heading_rad(p, s.start));
+            *yaw = relative_yaw_rad(p, s.start, s.end);
         }
-        None => {
-            h_p.fill(0.0);
-            m_p.fill(0.0);
-            *yaw = 0.0;
-        }
+        None => clear_previous(h_p, m_p, yaw),
     }
 }
 
@@ -423,36 +437,6 @@ pub fn describe(
         .for_each(|(((((h_c, m_c), h_p), m_p), yaw), s)| {
             describe_into(map, cfg, s, (h_c, m_c, h_p, m_p, yaw));
         });
-}
-
-/// Describes the segments `idx` of `segments` into the same slots of `out`
-/// (the sampler's partial recomputation), in parallel.
-pub fn describe_some(
-    map: &HeightMap,
-    cfg: &DescriptorConfig,
-    segments: &[SegmentRef],
-    idx: &[usize],
-    out: &mut DescriptorBatch,
-) {
-    let c = cfg.cells();
-    // Disjoint slots: hand each index its own slices through raw chunks.
-    let mut slots: Vec<Option<Slot>> = out
-        .h_c
-        .chunks_mut(c)
-        .zip(out.m_c.chunks_mut(c))
-        .zip(out.h_p.chunks_mut(c))
-        .zip(out.m_p.chunks_mut(c))
-        .zip(out.yaw.iter_mut())
-        .map(|((((a, b), d), e), y)| Some((a, b, d, e, y)))
-        .collect();
-    let mut work: Vec<_> = idx
-        .iter()
-        .filter_map(|&i| slots[i].take().map(|s| (i, s)))
-        .collect();
-    work.par_iter_mut().with_min_len(64).for_each(|(i, s)| {
-        let (a, b, d, e, y) = s;
-        describe_into(map, cfg, &segments[*i], (a, b, d, e, y));
-    });
 }
 
 /// Every segment of every trajectory, in order.

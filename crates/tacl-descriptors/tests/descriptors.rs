@@ -2,9 +2,7 @@
 //! start referencing, the mask length, the yaw's sign and wrap, the first
 //! segment's convention, and partial recomputation.
 
-use tacl_descriptors::{
-    DescriptorBatch, DescriptorConfig, SegmentRef, describe, describe_some, patch, wrap_rad,
-};
+use tacl_descriptors::{DescriptorBatch, DescriptorConfig, SegmentRef, describe, patch, wrap_rad};
 use tacl_terrain::HeightMap;
 
 /// 10 x 10 m at 0.05 m, ground at 0.1 m, a 0.3 m step up (to 0.4 m) for x >= 5 m.
@@ -137,14 +135,6 @@ fn relative_yaw_sign_wrap_and_the_first_segment() {
     assert!(b.m_p[cells..2 * cells].contains(&1.0));
     assert!((wrap_rad(3.5) - (3.5 - std::f32::consts::TAU)).abs() < 1e-6);
     assert!((wrap_rad(-3.5) - (std::f32::consts::TAU - 3.5)).abs() < 1e-6);
-
-    // Recomputing some slots gives what a full pass gives.
-    let mut moved = segs;
-    moved[1].end = [2.5, 3.2];
-    let mut full = DescriptorBatch::new(cells);
-    describe(&map, &c, &moved, &mut full);
-    describe_some(&map, &c, &moved, &[1], &mut b);
-    assert_eq!(b, full);
 }
 
 #[test]

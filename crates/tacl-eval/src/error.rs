@@ -30,6 +30,9 @@ pub enum EvalError {
     /// Loading the run or its map failed.
     #[error(transparent)]
     Train(#[from] tacl_train::TrainError),
+    /// A checkpoint's curriculum could not be read.
+    #[error(transparent)]
+    Curriculum(#[from] tacl_curriculum::CurriculumError),
     /// The simulator refused.
     #[error(transparent)]
     Sim(#[from] tacl_sim::SimError),
@@ -39,9 +42,6 @@ pub enum EvalError {
     /// A trajectory could not be drawn.
     #[error(transparent)]
     Tasks(#[from] tacl_tasks::TaskError),
-    /// A chart could not be drawn.
-    #[error(transparent)]
-    Plot(#[from] tacl_plot::PlotError),
 }
 
 impl EvalError {

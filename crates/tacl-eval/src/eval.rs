@@ -8,13 +8,15 @@ use indicatif::{ProgressBar, ProgressStyle};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
+use tacl_curriculum::evaluator::Evaluator;
+use tacl_curriculum::records::UpdateRecord;
 use tacl_descriptors::SegmentRef;
 use tacl_sim::{SegmentEnd, SegmentOutcome};
-use tacl_tasks::{HardEnergy, RandomFeasibleSampler, Trajectory};
 use tacl_terrain::HeightMap;
 use tacl_terrain::generate::hcl;
+use tacl_train::Method;
 use tacl_train::export::{LoadedRun, load_run};
-use tacl_train::runner::{Terrain, load_terrain};
+use tacl_train::terrain::{Terrain, load_terrain};
 
 use crate::error::{EvalError, Result};
 use crate::protocol::{self, Protocol, ProtocolConfig, Trial};
@@ -119,8 +121,8 @@ pub struct EvalReport {
     pub iteration: u64,
     /// Environment steps of the checkpoint.
     pub env_steps: u64,
-    /// The run's task source.
-    pub method: String,
+    /// The run's method.
+    pub method: Method,
     /// Success over every trial.
     pub success: Rate,
     /// Mean fraction of waypoints reached over every trial.
@@ -214,12 +216,7 @@ pub fn build_trials(
             (Arc::new(m.map), t)
         }
         Protocol::RandomFeasible => {
-            let energy = HardEnergy::new(
-                terrain.map.clone(),
-                terrain.layers.traversable.clone(),
-                cfg.tasks.feasibility.clone(),
-            )?;
-            let mut s = RandomFeasibleSampler::new(energy, cfg.tasks.sampler.clone())?;
+            let mut s = terrain.random_feasible(cfg)?;
             let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
             let mut t = Vec::with_capacity(pc.random_trials);
             for _ in 0..pc.random_trials {
@@ -372,31 +369,48 @@ pub fn summarise(
 /// The mean final sampler energy of the run's last adopted curriculum update
 /// at or before `iteration` (`curriculum/update_*.json`).
 pub fn sampler_energy_at(run_dir: &Path, iteration: u64) -> Option<f64> {
-    let rd = std::fs::read_dir(run_dir.join("curriculum")).ok()?;
-    let mut best: Option<(u64, f64)> = None;
-    for e in rd.flatten() {
-        let Ok(text) = std::fs::read_to_string(e.path()) else {
-            continue;
-        };
-        let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) else {
-            continue;
-        };
-        let log = &v["log"];
+    UpdateRecord::read_all(run_dir)
+        .into_iter()
         // An update that kept its old set ran no sampler.
-        if log["adopted"].as_bool() == Some(false) {
-            continue;
-        }
-        let (Some(it), Some(en)) = (
-            log["iteration"].as_u64(),
-            log["sampler"]["final_energy"].as_f64(),
-        ) else {
-            continue;
-        };
-        if it <= iteration && best.is_none_or(|b| it > b.0) {
-            best = Some((it, en));
-        }
+        .filter(|u| u.log.adopted && u.log.iteration <= iteration)
+        .filter_map(|u| Some((u.log.iteration, u.refit()?.sampler.final_energy)))
+        .max_by_key(|u| u.0)
+        .map(|u| u.1)
+}
+
+/// The accuracy of the run's evaluator at the checkpoint (failure predicted
+/// above 0.5, prior-corrected as its sampler read it) on the labelled
+/// segments of `trials`; `None` before the run fitted one.
+fn evaluator_accuracy_of(
+    run: &LoadedRun,
+    map: &HeightMap,
+    trials: &[Trial],
+    segments: &[SegmentOutcome],
+) -> Result<Option<f64>> {
+    let m = run.config.tasks.source;
+    let dir = run.checkpoint.join("tasks");
+    let Some(e) = Evaluator::from_checkpoint(&run.config.curriculum, m.cvae(), &dir)? else {
+        return Ok(None);
+    };
+    if segments.is_empty() {
+        return Ok(None);
     }
-    best.map(|b| b.1)
+    let refs: Vec<SegmentRef> = segments
+        .iter()
+        .map(|s| {
+            SegmentRef::along(
+                &trials[s.trajectory_id as usize].waypoints_m,
+                s.segment as usize,
+            )
+        })
+        .collect();
+    let d = e.predict(map, &refs);
+    let right = d
+        .iter()
+        .zip(segments)
+        .filter(|(d, s)| (**d > 0.5) != s.success)
+        .count();
+    Ok(Some(right as f64 / segments.len() as f64))
 }
 
 /// Evaluates `protocol` on the checkpoint `iteration` (the newest if `None`)
@@ -463,32 +477,9 @@ pub fn evaluate(
     };
     let mut evaluator_accuracy = None;
     let mut sampler_energy = None;
-    let method = run.config.tasks.source.clone();
-    if protocol == Protocol::RandomFeasible && method.starts_with("tacl") {
-        let mut tacl = tacl_train::runner::build_tacl(&run.config, &terrain, method == "tacl")?;
-        tacl_train::curriculum::load_tacl_state(&mut tacl, &run.checkpoint.join("tasks"))?;
-        if tacl.is_fitted() && !segments.is_empty() {
-            let trajs: Vec<Trajectory> = trials
-                .iter()
-                .enumerate()
-                .map(|(i, t)| Trajectory {
-                    id: i as u64,
-                    waypoints_m: t.waypoints_m.clone(),
-                    level: None,
-                })
-                .collect();
-            let refs: Vec<SegmentRef> = segments
-                .iter()
-                .map(|s| SegmentRef::of(&trajs[s.trajectory_id as usize], s.segment as usize))
-                .collect();
-            let d = tacl.predict_segments(&refs);
-            let right = d
-                .iter()
-                .zip(&segments)
-                .filter(|(d, s)| (**d > 0.5) != s.success)
-                .count();
-            evaluator_accuracy = Some(right as f64 / segments.len() as f64);
-        }
+    let method = run.config.tasks.source;
+    if protocol == Protocol::RandomFeasible && method.is_tacl() {
+        evaluator_accuracy = evaluator_accuracy_of(&run, &terrain.map, &trials, &segments)?;
         sampler_energy = sampler_energy_at(run_dir, run.iteration);
     }
     let n = outcomes.len().max(1) as f64;
@@ -511,4 +502,14 @@ pub fn evaluate(
         flat_segment_ends,
         wall_s: t0.elapsed().as_secs_f64(),
     })
+}
+
+/// Writes `value` as pretty JSON, atomically (an evaluation, a summary).
+pub fn write_json(path: &Path, value: &impl Serialize) -> Result<()> {
+    if let Some(d) = path.parent() {
+        std::fs::create_dir_all(d).map_err(|e| EvalError::io(d, e))?;
+    }
+    let body = serde_json::to_string_pretty(value).map_err(|e| EvalError::io(path, e))?;
+    tacl_terrain::io::write_bytes_atomic(path, body.as_bytes())?;
+    Ok(())
 }

@@ -1,19 +1,20 @@
-//! Evaluation and experiments: the paper's protocols over a trained run
-//! (`tacl eval`), each success rate with its Wilson 95 % interval, and the
-//! experiment runner (`tacl experiment`) that trains several methods at
-//! equal budget, evaluates their checkpoints and writes a report.
+//! Evaluation: the paper's protocols over a trained run (`tacl eval`), each
+//! success rate with its Wilson 95 % interval.
+//!
+//! * [`protocol`]: the protocols and their trials;
+//! * [`rollout`]: trials through the vectorised environments;
+//! * [`eval`]: one protocol on one checkpoint, its report;
+//! * [`wilson`]: rates with their intervals.
 
 #![warn(missing_docs)]
 
 pub mod error;
 pub mod eval;
-pub mod experiment;
 pub mod protocol;
-pub mod report;
 pub mod rollout;
 pub mod wilson;
 
 pub use error::{EvalError, Result};
-pub use eval::{EvalOptions, EvalReport, evaluate};
+pub use eval::{EvalOptions, EvalReport, evaluate, write_json};
 pub use protocol::{Protocol, ProtocolConfig, Trial};
 pub use wilson::Rate;

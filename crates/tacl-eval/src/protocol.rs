@@ -328,8 +328,7 @@ fn hcl_trials<'a>(
 ) -> Vec<Trial> {
     let mut out = Vec::new();
     for t in trajectories {
-        let mut w = vec![t.spawn_m];
-        w.extend(&t.waypoints_m);
+        let w = t.path_m();
         for _ in 0..rollouts {
             out.push(Trial {
                 waypoints_m: w.clone(),

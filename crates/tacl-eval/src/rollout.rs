@@ -4,7 +4,7 @@ use std::sync::Arc;
 
 use indicatif::ProgressBar;
 use tacl_learn::Ppo;
-use tacl_sim::{EnvConfig, RobotSpec, SegmentOutcome, Task, TaskSource, VecEnv};
+use tacl_sim::{EnvConfig, RobotSpec, SegmentOutcome, SimError, TaskSource, Trajectory, VecEnv};
 use tacl_terrain::HeightMap;
 
 use crate::error::Result;
@@ -44,7 +44,7 @@ struct TrialQueue<'a> {
 }
 
 impl TaskSource for TrialQueue<'_> {
-    fn next_task(&mut self, _env: usize, task: &mut Task) -> tacl_sim::Result<()> {
+    fn next_task(&mut self, _env: usize, task: &mut Trajectory) -> tacl_sim::Result<()> {
         let i = self.next.min(self.trials.len() - 1);
         task.id = if self.next < self.trials.len() {
             self.next as u64
@@ -80,12 +80,11 @@ pub fn run_trials(
     cfg.episode.init_at_random_episode_length = false;
     let n_envs = rc.num_envs.min(trials.len()).max(1);
     for t in trials {
-        Task {
+        tacl_tasks::check_waypoints(&t.waypoints_m, &map).map_err(|reason| SimError::Task {
             id: 0,
-            waypoints_m: t.waypoints_m.clone(),
-            level: None,
-        }
-        .validate(&map, 0)?;
+            env: 0,
+            reason,
+        })?;
     }
     let mut env = VecEnv::new(cfg, &RobotSpec::go2(), map, n_envs, rc.num_threads, rc.seed)?;
     let mut queue = TrialQueue { trials, next: 0 };

@@ -58,6 +58,7 @@ pub fn macs_per_sample(layout: ObsLayout, actions: usize, p: &PolicyConfig) -> f
 /// libtorch threads: the median of `repeats` updates after one untimed
 /// warm-up update.
 pub fn ppo_update(
+    layout: ObsLayout,
     envs: usize,
     steps: usize,
     threads: usize,
@@ -66,7 +67,6 @@ pub fn ppo_update(
 ) -> Result<UpdateBench> {
     tch::set_num_threads(threads as i32);
     tch::manual_seed(seed as i64);
-    let layout = ObsLayout::TEACHER;
     let policy = PolicyConfig::default();
     // Plain PPO, as the PyTorch script: no estimator, no DAgger.
     let cfg = PpoConfig {
@@ -138,15 +138,21 @@ pub fn matmul_peak_gflops(n: i64, threads: usize) -> f64 {
 mod tests {
     use super::*;
 
+    /// The teacher observation's sizes (tacl-sim's layout).
+    const TEACHER: ObsLayout = ObsLayout {
+        n_proprio: 53,
+        n_scan: 132,
+        n_priv_explicit: 9,
+        n_priv_latent: 29,
+        history_len: 10,
+    };
+
     #[test]
     fn teacher_network_has_the_expected_multiply_adds() {
         // scan 132*128 + 128*64 + 64*32; priv 29*64 + 64*20;
         // backbone (53 + 32 + 9 + 20)*512 + 512*256 + 256*128 + 128*12;
         // critic 753*512 + 512*256 + 256*128 + 128*1.
         let want = (27136 + 3136 + 223744 + 549504) as f64;
-        assert_eq!(
-            macs_per_sample(ObsLayout::TEACHER, 12, &PolicyConfig::default()),
-            want
-        );
+        assert_eq!(macs_per_sample(TEACHER, 12, &PolicyConfig::default()), want);
     }
 }

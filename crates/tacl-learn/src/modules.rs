@@ -10,7 +10,8 @@ use tch::nn::{self, Module};
 use tch::{Kind, Tensor};
 
 /// Where the parts of the observation are, in order
-/// `[proprio, scan, priv_explicit, priv_latent, history]`.
+/// `[proprio, scan, priv_explicit, priv_latent, history]`. The simulator
+/// defines the layout (tacl-sim's `obs`); the learner receives it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ObsLayout {
@@ -27,15 +28,6 @@ pub struct ObsLayout {
 }
 
 impl ObsLayout {
-    /// The teacher layout of Extreme Parkour: 53 + 132 + 9 + 29 + 10 x 53 = 753.
-    pub const TEACHER: ObsLayout = ObsLayout {
-        n_proprio: 53,
-        n_scan: 132,
-        n_priv_explicit: 9,
-        n_priv_latent: 29,
-        history_len: 10,
-    };
-
     /// Whole observation size.
     pub fn num_obs(&self) -> usize {
         self.n_proprio * (1 + self.history_len)

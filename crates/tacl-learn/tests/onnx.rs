@@ -2,13 +2,16 @@
 //! Rust actor within 1e-5, with and without the estimator.
 
 use tacl_learn::tch::Device;
-use tacl_learn::{ObsLayout, PolicyConfig, Ppo, PpoConfig};
+use tacl_learn::{PolicyConfig, Ppo, PpoConfig};
+
+mod common;
+use common::TEACHER;
 use tract_onnx::prelude::*;
 
 fn check(estimator: bool) {
     tacl_learn::tch::manual_seed(21);
     let ppo = Ppo::new(
-        ObsLayout::TEACHER,
+        TEACHER,
         12,
         &PolicyConfig::default(),
         PpoConfig {

@@ -2,12 +2,15 @@
 //! network shape is refused.
 
 use tacl_learn::tch::Device;
-use tacl_learn::{ObsLayout, PolicyConfig, Ppo, PpoConfig};
+use tacl_learn::{PolicyConfig, Ppo, PpoConfig};
+
+mod common;
+use common::TEACHER;
 
 #[test]
 fn teacher_weights_round_trip_through_safetensors() {
     tacl_learn::tch::manual_seed(3);
-    let layout = ObsLayout::TEACHER;
+    let layout = TEACHER;
     assert_eq!(layout.num_obs(), 753);
     let a = Ppo::new(
         layout,
@@ -61,22 +64,16 @@ fn out_of_range_hyper_parameters_are_named() {
         gamma: 1.5,
         ..Default::default()
     };
-    let e = Ppo::new(
-        ObsLayout::TEACHER,
-        12,
-        &PolicyConfig::default(),
-        cfg,
-        Device::Cpu,
-    )
-    .err()
-    .unwrap()
-    .to_string();
+    let e = Ppo::new(TEACHER, 12, &PolicyConfig::default(), cfg, Device::Cpu)
+        .err()
+        .unwrap()
+        .to_string();
     assert!(e.contains("ppo.gamma") && e.contains("(0, 1]"), "{e}");
 }
 
 #[test]
 fn the_update_benchmark_reports_consistent_figures() {
-    let r = tacl_learn::bench::ppo_update(8, 4, 1, 1, 1).unwrap();
+    let r = tacl_learn::bench::ppo_update(TEACHER, 8, 4, 1, 1, 1).unwrap();
     assert_eq!(r.batch, 32);
     assert!(r.seconds > 0.0 && r.samples_per_s > 0.0);
     let flops = r.samples_per_s * r.flops_per_sample / 1e9;
@@ -93,7 +90,7 @@ fn synthetic_rollout(
 ) -> tacl_learn::RolloutStorage {
     use rand::{Rng, SeedableRng};
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-    let n_obs = ObsLayout::TEACHER.num_obs();
+    let n_obs = TEACHER.num_obs();
     let mut st = tacl_learn::RolloutStorage::new(steps, envs, n_obs, 12);
     for _ in 0..steps {
         let obs: Vec<f32> = (0..envs * n_obs)
@@ -133,7 +130,7 @@ fn optimiser_state_round_trip_reproduces_the_next_update() {
     tacl_learn::tch::manual_seed(11);
     let new = || {
         Ppo::new(
-            ObsLayout::TEACHER,
+            TEACHER,
             12,
             &PolicyConfig::default(),
             PpoConfig::default(),
@@ -182,7 +179,7 @@ fn dagger_pulls_the_history_latent_to_the_privileged_one_and_the_estimator_learn
     use rand::SeedableRng;
     tacl_learn::tch::manual_seed(5);
     let mut p = Ppo::new(
-        ObsLayout::TEACHER,
+        TEACHER,
         12,
         &PolicyConfig::default(),
         PpoConfig::default(),

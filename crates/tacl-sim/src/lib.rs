@@ -6,7 +6,7 @@
 //! * [`env`]: the vectorised environment [`VecEnv`];
 //! * [`obs`], [`rewards`]: the observation layout and the named reward terms;
 //! * [`config`]: every setting, TOML, with the reference's defaults;
-//! * [`task`]: trajectories and where they come from;
+//! * [`task`]: where the trajectories come from;
 //! * [`bench`]: the simulator benchmark.
 
 #![warn(missing_docs)]
@@ -25,4 +25,4 @@ pub use config::EnvConfig;
 pub use env::{EpisodeInfo, SegmentEnd, SegmentOutcome, VecEnv};
 pub use error::{Result, SimError};
 pub use robot::RobotSpec;
-pub use task::{FixedTasks, Task, TaskSource};
+pub use task::{FixedTasks, TaskSource, Trajectory};

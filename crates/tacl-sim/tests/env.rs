@@ -6,7 +6,7 @@ use mujoco_rs::prelude::{MjData, MjModel};
 use tacl_sim::config::RandomizationConfig;
 use tacl_sim::obs::{self, proprio};
 use tacl_sim::robot::{GO2_MJCF, NUM_JOINTS};
-use tacl_sim::{EnvConfig, FixedTasks, RobotSpec, SegmentEnd, SimError, Task, VecEnv};
+use tacl_sim::{EnvConfig, FixedTasks, RobotSpec, SegmentEnd, SimError, Trajectory, VecEnv};
 use tacl_terrain::HeightMap;
 
 fn flat_map() -> Arc<HeightMap> {
@@ -24,8 +24,8 @@ fn quiet_cfg() -> EnvConfig {
     cfg
 }
 
-fn task(id: u64, w: &[[f32; 2]]) -> Task {
-    Task {
+fn task(id: u64, w: &[[f32; 2]]) -> Trajectory {
+    Trajectory {
         id,
         waypoints_m: w.to_vec(),
         level: None,

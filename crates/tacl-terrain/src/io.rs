@@ -166,6 +166,12 @@ pub fn write_atomic(
     Ok(())
 }
 
+/// Writes `bytes` to `path` through [`write_atomic`]: the one atomic write of
+/// the workspace (synced before the rename).
+pub fn write_bytes_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    write_atomic(path, |w| w.write_all(bytes))
+}
+
 fn write_sidecar(path: &Path, sidecar: &Sidecar) -> Result<()> {
     let text = serde_json::to_string_pretty(sidecar).expect("sidecar serialises");
     write_atomic(path, |w| writeln!(w, "{text}"))

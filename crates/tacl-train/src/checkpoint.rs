@@ -22,9 +22,9 @@ pub struct RunnerState {
     /// Training wall time so far, s.
     pub wall_s: f64,
     /// The episode statistics window of the logs.
-    pub episodes: Vec<crate::runner::EpisodeStat>,
-    /// Method of the run (the task source's name).
-    pub method: String,
+    pub episodes: Vec<crate::metrics::EpisodeStat>,
+    /// Method of the run.
+    pub method: crate::method::Method,
 }
 
 /// The `checkpoints/` folder of a run.

@@ -6,12 +6,14 @@
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
+use tacl_learn::tch::{self, Device};
 use tacl_learn::{PolicyConfig, PpoConfig};
 use tacl_sim::EnvConfig;
 use tacl_tasks::{FeasibilityConfig, SamplerConfig};
 use tacl_terrain::TraversabilityConfig;
 
 use crate::error::{Result, TrainError};
+use crate::method::Method;
 
 /// Everything `tacl train` reads.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -150,7 +152,7 @@ pub struct TasksConfig {
     /// The method: `randst` (uniformly random feasible trajectories), `file`
     /// (the trajectories of `file`, drawn at random), `tacl` (the curriculum),
     /// `tacl-nocvae` (its ablation) or `hcl` (HCL-E on map-hcl).
-    pub source: String,
+    pub source: Method,
     /// Trajectory file for `source = "file"` (relative to the configuration
     /// file); for a `tacl map` folder, its trajectories.json is the default.
     pub file: Option<PathBuf>,
@@ -163,7 +165,7 @@ pub struct TasksConfig {
 impl Default for TasksConfig {
     fn default() -> Self {
         Self {
-            source: "randst".into(),
+            source: Method::Randst,
             file: None,
             sampler: SamplerConfig::default(),
             feasibility: FeasibilityConfig::default(),
@@ -171,8 +173,18 @@ impl Default for TasksConfig {
     }
 }
 
-/// The values of `tasks.source` (`tacl train --method`).
-pub const METHODS: [&str; 5] = ["randst", "file", "tacl", "tacl-nocvae", "hcl"];
+/// The device `name` (`auto`, `cpu`, `cuda`) of `runner.device` stands for.
+pub fn device(name: &str) -> Result<Device> {
+    match name {
+        "cpu" => Ok(Device::Cpu),
+        "cuda" if tch::Cuda::is_available() => Ok(Device::Cuda(0)),
+        "cuda" => Err(TrainError::config(
+            "runner.device",
+            "`cuda` was asked for, but libtorch sees no CUDA device (install the full libtorch: TACL_TORCH_FULL=1 make setup)",
+        )),
+        _ => Ok(Device::cuda_if_available()),
+    }
+}
 
 fn check(field: &str, ok: bool, range: &str, v: impl std::fmt::Display) -> Result<()> {
     if ok {
@@ -196,10 +208,7 @@ impl TrainConfig {
         })?;
         let mut cfg: Self = toml::from_str(&text).map_err(|e| TrainError::Config {
             file: Some(path.to_path_buf()),
-            field: e
-                .span()
-                .map(|s| format!("at byte {}", s.start))
-                .unwrap_or_default(),
+            field: toml_location(&text, &e),
             reason: e.message().to_string(),
         })?;
         // Absolute, so that the effective configuration saved in a run folder
@@ -321,13 +330,8 @@ impl TrainConfig {
             "[4, 1000] m each",
             format!("[{fx}, {fy}]"),
         )?;
-        check(
-            "tasks.source",
-            METHODS.contains(&self.tasks.source.as_str()),
-            "{randst, file, tacl, tacl-nocvae, hcl}",
-            &self.tasks.source,
-        )?;
-        if self.tasks.source == "file" && self.tasks.file.is_none() && self.map.dir.is_none() {
+        if self.tasks.source == Method::File && self.tasks.file.is_none() && self.map.dir.is_none()
+        {
             return Err(TrainError::Config {
                 file: None,
                 field: "tasks.file".into(),
@@ -351,7 +355,10 @@ impl TrainConfig {
         self.curriculum
             .validate()
             .map_err(|e| TrainError::config("curriculum", e))?;
-        if self.tasks.source == "hcl" && self.map.dir.is_none() && self.map.preset != "map-hcl" {
+        if self.tasks.source == Method::Hcl
+            && self.map.dir.is_none()
+            && self.map.preset != "map-hcl"
+        {
             return Err(TrainError::Config {
                 file: None,
                 field: "tasks.source".into(),
@@ -366,6 +373,43 @@ impl TrainConfig {
         let mut env = self.env.clone();
         env.episode.init_at_random_episode_length = self.runner.init_at_random_episode_length;
         env
+    }
+}
+
+/// Where a TOML error is: the dotted key whose line it is on (the last
+/// `[table]` above it and the key before `=`) with line and column, so that an
+/// error names the field as a range error does.
+pub fn toml_location(text: &str, e: &toml::de::Error) -> String {
+    let Some(span) = e.span() else {
+        return String::new();
+    };
+    let at = span.start.min(text.len());
+    let before = &text[..at];
+    let line = before.matches('\n').count() + 1;
+    let column = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
+    let mut table = String::new();
+    let mut key = None;
+    for l in before.lines().chain(text[at..].lines().take(1)) {
+        let l = l.trim();
+        if let Some(t) = l.strip_prefix('[').and_then(|t| t.split(']').next()) {
+            table = t.trim_matches(['[', ' ']).to_string();
+            key = None;
+        } else if let Some((k, _)) = l.split_once('=')
+            && !k.trim().is_empty()
+            && !k.contains(['"', '[', '#'])
+        {
+            key = Some(k.trim().to_string());
+        }
+    }
+    let field = match (table.is_empty(), key) {
+        (_, None) => table,
+        (true, Some(k)) => k,
+        (false, Some(k)) => format!("{table}.{k}"),
+    };
+    if field.is_empty() {
+        format!("line {line}, column {column}")
+    } else {
+        format!("{field} (line {line}, column {column})")
     }
 }
 

@@ -6,50 +6,72 @@ use std::path::{Path, PathBuf};
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use tacl_curriculum::CurriculumError;
 use tacl_curriculum::hcl::HclRule;
-use tacl_curriculum::tacl::{Tacl, TaclState};
-use tacl_sim::{EpisodeInfo, SegmentOutcome, SimError, Task, TaskSource};
+use tacl_curriculum::tacl::{Tacl, UpdateLog, UpdateRecord};
+use tacl_sim::{EpisodeInfo, SegmentOutcome, SimError, TaskSource};
 use tacl_tasks::Trajectory;
+use tacl_terrain::generate::hcl::HclTrajectory;
 
 use crate::error::{Result, TrainError};
-use crate::tasks::{TrainingTasks, fill_task};
+use crate::method::Method;
+use crate::tasks::{TrainingTasks, task_error};
 
 /// TACL (or TACL without the CVAE) driving the environments.
 pub struct TaclTasks {
     tacl: Tacl,
-    name: &'static str,
+    method: Method,
     run_dir: PathBuf,
     /// Whether `curriculum/update_0000.json` (the start set) is written.
     start_saved: bool,
 }
 
 impl TaclTasks {
-    /// Wraps `tacl`; update logs and task sets go under `run_dir/curriculum/`.
-    pub fn new(tacl: Tacl, cvae: bool, run_dir: &Path) -> Self {
+    /// Wraps `tacl` for `method`; update records go under
+    /// `run_dir/curriculum/`.
+    pub fn new(tacl: Tacl, method: Method, run_dir: &Path) -> Self {
         Self {
             tacl,
-            name: if cvae { "tacl" } else { "tacl-nocvae" },
+            method,
             run_dir: run_dir.to_path_buf(),
             start_saved: false,
         }
     }
 }
 
+/// A checkpoint error from the curriculum's own.
+fn checkpoint_error(e: CurriculumError) -> TrainError {
+    match e {
+        CurriculumError::Checkpoint { path, reason } => TrainError::Checkpoint { path, reason },
+        CurriculumError::Weights { path, reason } => TrainError::Checkpoint {
+            path: path.into(),
+            reason,
+        },
+        e => record_error(e),
+    }
+}
+
+/// A curriculum error as the runner reports it: files by their path, the
+/// rest as the curriculum's configuration.
+fn record_error(e: CurriculumError) -> TrainError {
+    match e {
+        CurriculumError::File { path, reason } => TrainError::Io { path, reason },
+        CurriculumError::Terrain(e) => TrainError::Terrain(e),
+        e => TrainError::config("curriculum", e),
+    }
+}
+
 impl TaskSource for TaclTasks {
-    fn next_task(&mut self, env: usize, task: &mut Task) -> tacl_sim::Result<()> {
-        let t = self.tacl.next_task(env).map_err(|e| SimError::Task {
-            id: 0,
-            env,
-            reason: e.to_string(),
-        })?;
-        fill_task(task, &t);
+    fn next_task(&mut self, env: usize, task: &mut Trajectory) -> tacl_sim::Result<()> {
+        let t = self.tacl.next_task(env).map_err(|e| task_error(env, e))?;
+        task.copy_from(&t);
         Ok(())
     }
 }
 
 impl TrainingTasks for TaclTasks {
-    fn name(&self) -> &'static str {
-        self.name
+    fn method(&self) -> Method {
+        self.method
     }
 
     fn reseed(&mut self, seed: u64) {
@@ -69,38 +91,24 @@ impl TrainingTasks for TaclTasks {
         }
     }
 
-    fn end_iteration(&mut self, iteration: u64) -> Result<Option<serde_json::Value>> {
-        let dir = self.run_dir.join("curriculum");
-        let start = dir.join("update_0000.json");
-        if !self.start_saved && self.tacl.updates() == 0 && !start.exists() {
+    fn end_iteration(&mut self, iteration: u64) -> Result<Option<UpdateLog>> {
+        if !self.start_saved
+            && self.tacl.updates() == 0
+            && !UpdateRecord::path(&self.run_dir, 0).exists()
+        {
             // The start set, so that the figures show where the curriculum
             // began; no evaluator scores it yet.
-            std::fs::create_dir_all(&dir).map_err(|e| TrainError::io(&dir, e))?;
-            let body = serde_json::json!({
-                "log": {"update": 0, "iteration": 0, "trigger": "start", "adopted": true},
-                "trajectories": self.tacl.tasks(),
-                "difficulties": [],
-            });
-            crate::runner::write_atomic(&start, &body.to_string())?;
+            UpdateRecord::start(self.tacl.tasks())
+                .write(&self.run_dir)
+                .map_err(record_error)?;
         }
         self.start_saved = true;
-        let Some(log) = self
-            .tacl
-            .maybe_update(iteration)
-            .map_err(|e| TrainError::config("curriculum", e))?
-        else {
+        let Some(record) = self.tacl.maybe_update(iteration).map_err(record_error)? else {
             return Ok(None);
         };
         // The sampled task set of every update, for the figures.
-        std::fs::create_dir_all(&dir).map_err(|e| TrainError::io(&dir, e))?;
-        let path = dir.join(format!("update_{:04}.json", log.update));
-        let body = serde_json::json!({
-            "log": &log,
-            "trajectories": &log.trajectories,
-            "difficulties": &log.difficulties,
-        });
-        crate::runner::write_atomic(&path, &body.to_string())?;
-        Ok(Some(serde_json::to_value(&log).unwrap_or_default()))
+        record.write(&self.run_dir).map_err(record_error)?;
+        Ok(Some(record.log))
     }
 
     fn scalars(&self) -> Vec<(&'static str, f64)> {
@@ -113,45 +121,12 @@ impl TrainingTasks for TaclTasks {
     }
 
     fn save(&self, dir: &Path) -> Result<()> {
-        let p = dir.join("tacl_state.json");
-        let body = serde_json::to_string(&self.tacl.state()).map_err(|e| TrainError::io(&p, e))?;
-        std::fs::write(&p, body).map_err(|e| TrainError::io(&p, e))?;
-        let w = dir.join(format!("{}.safetensors", self.tacl.model_name()));
-        self.tacl
-            .save_model(&w)
-            .map_err(|e| TrainError::Checkpoint {
-                path: w.clone(),
-                reason: e.to_string(),
-            })
+        self.tacl.save(dir).map_err(checkpoint_error)
     }
 
     fn load(&mut self, dir: &Path) -> Result<()> {
-        load_tacl_state(&mut self.tacl, dir)
+        self.tacl.load(dir).map_err(checkpoint_error)
     }
-}
-
-/// Restores a TACL loop (task set, labels, evaluator weights) from the
-/// `tasks/` folder of a checkpoint.
-pub fn load_tacl_state(tacl: &mut Tacl, dir: &Path) -> Result<()> {
-    let p = dir.join("tacl_state.json");
-    let text = std::fs::read_to_string(&p).map_err(|e| TrainError::Checkpoint {
-        path: p.clone(),
-        reason: e.to_string(),
-    })?;
-    let s: TaclState = serde_json::from_str(&text).map_err(|e| TrainError::Checkpoint {
-        path: p.clone(),
-        reason: format!("corrupt: {e}"),
-    })?;
-    let fitted = s.fitted;
-    tacl.restore(s);
-    let w = dir.join(format!("{}.safetensors", tacl.model_name()));
-    if fitted || w.exists() {
-        tacl.load_model(&w).map_err(|e| TrainError::Checkpoint {
-            path: w.clone(),
-            reason: e.to_string(),
-        })?;
-    }
-    Ok(())
 }
 
 /// HCL-E: every environment keeps a column (obstacle family and instance) for
@@ -169,17 +144,16 @@ pub struct HclTasks {
 }
 
 impl HclTasks {
-    /// HCL-E over map-hcl's trajectories (`(trajectory, level, column)`) for
-    /// `num_envs` environments; initial levels uniform in 0..=5 (reference
-    /// `max_init_terrain_level`).
+    /// HCL-E over map-hcl's lanes for `num_envs` environments; initial
+    /// levels uniform in 0..=5 (reference `max_init_terrain_level`).
     pub fn new(
-        trajectories: Vec<(Trajectory, u32, usize)>,
+        lanes: &[HclTrajectory],
         num_envs: usize,
         episode_length_s: f32,
         seed: u64,
     ) -> Result<Self> {
-        let levels_n = trajectories.iter().map(|t| t.1 + 1).max().unwrap_or(0);
-        let columns = trajectories.iter().map(|t| t.2 + 1).max().unwrap_or(0);
+        let levels_n = lanes.iter().map(|t| t.level as u32 + 1).max().unwrap_or(0);
+        let columns = lanes.iter().map(|t| t.column + 1).max().unwrap_or(0);
         if levels_n == 0 || columns == 0 {
             return Err(TrainError::config(
                 "tasks.source",
@@ -187,8 +161,8 @@ impl HclTasks {
             ));
         }
         let mut grid = vec![vec![None; columns]; levels_n as usize];
-        for (t, l, c) in trajectories {
-            grid[l as usize][c] = Some(t);
+        for t in lanes {
+            grid[t.level][t.column] = Some(Trajectory::from(t));
         }
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let max_init_level = 5.min(levels_n - 1);
@@ -217,7 +191,7 @@ impl HclTasks {
 }
 
 impl TaskSource for HclTasks {
-    fn next_task(&mut self, env: usize, task: &mut Task) -> tacl_sim::Result<()> {
+    fn next_task(&mut self, env: usize, task: &mut Trajectory) -> tacl_sim::Result<()> {
         let col = env % self.columns;
         let level = self.levels[env] as usize;
         let t = self.grid[level][col]
@@ -228,7 +202,7 @@ impl TaskSource for HclTasks {
                 env,
                 reason: format!("no trajectory at level {level}"),
             })?;
-        fill_task(task, t);
+        task.copy_from(t);
         // The id carries the environment's level for the episode end.
         task.id = t.id;
         task.level = Some(level as u32);
@@ -237,8 +211,8 @@ impl TaskSource for HclTasks {
 }
 
 impl TrainingTasks for HclTasks {
-    fn name(&self) -> &'static str {
-        "hcl"
+    fn method(&self) -> Method {
+        Method::Hcl
     }
 
     fn reseed(&mut self, seed: u64) {

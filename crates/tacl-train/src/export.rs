@@ -2,9 +2,8 @@
 
 use std::path::{Path, PathBuf};
 
+use tacl_learn::Ppo;
 use tacl_learn::tch::Device;
-use tacl_learn::{ObsLayout, Ppo};
-use tacl_sim::robot::NUM_JOINTS;
 
 use crate::checkpoint::Checkpoints;
 use crate::config::TrainConfig;
@@ -47,13 +46,7 @@ pub fn load_run(run_dir: &Path, iteration: Option<u64>) -> Result<LoadedRun> {
         }
     };
     let state = Checkpoints::read_state(&checkpoint)?;
-    let mut ppo = Ppo::new(
-        ObsLayout::TEACHER,
-        NUM_JOINTS,
-        &config.policy,
-        config.ppo.clone(),
-        Device::Cpu,
-    )?;
+    let mut ppo = crate::policy::new_learner(&config, Device::Cpu)?;
     ppo.load_weights(&checkpoint.join("policy.safetensors"))?;
     Ok(LoadedRun {
         config,
@@ -90,8 +83,6 @@ pub fn export_onnx(run_dir: &Path, iteration: Option<u64>, out: &Path) -> Result
     if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| TrainError::io(dir, e))?;
     }
-    let tmp = out.with_extension("onnx.tmp");
-    std::fs::write(&tmp, bytes).map_err(|e| TrainError::io(&tmp, e))?;
-    std::fs::rename(&tmp, out).map_err(|e| TrainError::io(out, e))?;
+    tacl_terrain::io::write_bytes_atomic(out, &bytes)?;
     Ok(run)
 }

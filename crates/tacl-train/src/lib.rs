@@ -2,11 +2,16 @@
 //! PPO learner (tacl-learn) and a task source in one loop.
 //!
 //! * [`config`]: the TOML configuration of a run, every field documented;
-//! * [`runner`]: the loop, the terrain and the default task sources;
-//! * [`tasks`]: the [`TrainingTasks`] interface a curriculum implements, with
-//!   RandST and file-based sources;
+//! * [`method`]: the methods and the task source each builds;
+//! * [`terrain`]: the run's map, layers and samplers;
+//! * [`runner`]: the loop; [`run_dir`]: the run folder; [`seeds`]: the
+//!   derived seeds;
+//! * [`tasks`]: the [`TrainingTasks`] interface, with RandST and file-based
+//!   sources; [`curriculum`]: TACL and HCL-E as task sources;
 //! * [`checkpoint`]: atomic checkpoints and resume;
-//! * [`logger`]: `metrics.jsonl` and TensorBoard event files.
+//! * [`metrics`], [`logger`]: `metrics.jsonl` and TensorBoard event files;
+//! * [`policy`]: the observation layout and the learner of a run;
+//! * [`export`]: a checkpoint's learner and its ONNX export.
 //!
 //! A run folder holds `config.toml` (the effective configuration),
 //! `metrics.jsonl`, `tb/` and `checkpoints/ckpt_<iteration>/`.
@@ -19,10 +24,17 @@ pub mod curriculum;
 pub mod error;
 pub mod export;
 pub mod logger;
+pub mod method;
+pub mod metrics;
+pub mod policy;
+pub mod run_dir;
 pub mod runner;
+pub mod seeds;
 pub mod tasks;
+pub mod terrain;
 
 pub use config::TrainConfig;
 pub use error::{Result, TrainError};
+pub use method::Method;
 pub use runner::{TrainOptions, TrainSummary, train, train_with};
 pub use tasks::TrainingTasks;

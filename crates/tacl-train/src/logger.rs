@@ -8,6 +8,13 @@ use std::path::{Path, PathBuf};
 use tensorboard_rs::summary_writer::SummaryWriter;
 
 use crate::error::{Result, TrainError};
+use crate::metrics::MetricsRecord;
+
+/// What the resume filter reads of a line: its iteration.
+#[derive(serde::Deserialize)]
+struct LineIteration {
+    iteration: u64,
+}
 
 /// Writes both logs.
 pub struct Logger {
@@ -30,10 +37,7 @@ impl Logger {
             let kept: Vec<&str> = text
                 .lines()
                 .filter(|l| {
-                    serde_json::from_str::<serde_json::Value>(l)
-                        .ok()
-                        .and_then(|v| v.get("iteration")?.as_u64())
-                        .is_some_and(|i| i <= it)
+                    serde_json::from_str::<LineIteration>(l).is_ok_and(|x| x.iteration <= it)
                 })
                 .collect();
             let tmp = run_dir.join(".metrics.jsonl.tmp");
@@ -57,15 +61,16 @@ impl Logger {
         })
     }
 
-    /// Logs one iteration: `record` must be a JSON object; its numeric
-    /// fields (nested objects flattened with `/`) also go to TensorBoard at
-    /// step `iteration`.
-    pub fn log(&mut self, iteration: u64, record: &serde_json::Value) -> Result<()> {
-        let line =
-            serde_json::to_string(record).map_err(|e| TrainError::io(&self.jsonl_path, e))?;
+    /// Logs one iteration; the record's numbers (nested names joined with
+    /// `/`) also go to TensorBoard at step `iteration`. The line goes through
+    /// a `serde_json::Value`, so its keys are sorted.
+    pub fn log(&mut self, iteration: u64, record: &MetricsRecord) -> Result<()> {
+        let record =
+            serde_json::to_value(record).map_err(|e| TrainError::io(&self.jsonl_path, e))?;
+        let line = record.to_string();
         writeln!(self.jsonl, "{line}").map_err(|e| TrainError::io(&self.jsonl_path, e))?;
         let mut scalars = Vec::new();
-        flatten("", record, &mut scalars);
+        flatten("", &record, &mut scalars);
         for (k, v) in scalars {
             if k != "iteration" {
                 self.tb.add_scalar(&k, v as f32, iteration as usize);

@@ -8,22 +8,26 @@ use std::path::Path;
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use tacl_sim::{EpisodeInfo, SegmentOutcome, SimError, Task, TaskSource};
+use tacl_curriculum::tacl::UpdateLog;
+use tacl_sim::{EpisodeInfo, SegmentOutcome, SimError, TaskSource};
 use tacl_tasks::{RandomFeasibleSampler, Trajectory};
 
-use crate::error::Result;
+use crate::config::TrainConfig;
+use crate::error::{Result, TrainError};
+use crate::method::Method;
+use crate::terrain::Terrain;
 
 /// A task source the runner can drive.
 pub trait TrainingTasks: TaskSource {
-    /// Method name, as in `--method`.
-    fn name(&self) -> &'static str;
+    /// The method it implements.
+    fn method(&self) -> Method;
     /// Reseeds every draw; called at every restart (each checkpoint).
     fn reseed(&mut self, seed: u64);
     /// Sees the labels and finished episodes of one environment step.
     fn observe(&mut self, _segments: &[SegmentOutcome], _episodes: &[EpisodeInfo]) {}
     /// Called after each iteration's update, with the iteration just done
-    /// (counting from 1); returns what to log, if anything happened.
-    fn end_iteration(&mut self, _iteration: u64) -> Result<Option<serde_json::Value>> {
+    /// (counting from 1); returns the curriculum update made, if any.
+    fn end_iteration(&mut self, _iteration: u64) -> Result<Option<UpdateLog>> {
         Ok(None)
     }
     /// Scalars to log every iteration (name, value).
@@ -40,12 +44,13 @@ pub trait TrainingTasks: TaskSource {
     }
 }
 
-/// Copies `t` into the environment's reusable task.
-pub fn fill_task(task: &mut Task, t: &Trajectory) {
-    task.id = t.id;
-    task.level = t.level;
-    task.waypoints_m.clear();
-    task.waypoints_m.extend_from_slice(&t.waypoints_m);
+/// A task error of environment `env` (no trajectory id yet).
+pub(crate) fn task_error(env: usize, e: impl std::fmt::Display) -> SimError {
+    SimError::Task {
+        id: 0,
+        env,
+        reason: e.to_string(),
+    }
 }
 
 /// RandST: every (re)starting environment gets a new uniformly random
@@ -68,23 +73,19 @@ impl RandomFeasibleTasks {
 }
 
 impl TaskSource for RandomFeasibleTasks {
-    fn next_task(&mut self, env: usize, task: &mut Task) -> tacl_sim::Result<()> {
+    fn next_task(&mut self, env: usize, task: &mut Trajectory) -> tacl_sim::Result<()> {
         let t = self
             .sampler
             .sample(&mut self.rng)
-            .map_err(|e| SimError::Task {
-                id: 0,
-                env,
-                reason: e.to_string(),
-            })?;
-        fill_task(task, &t);
+            .map_err(|e| task_error(env, e))?;
+        task.copy_from(&t);
         Ok(())
     }
 }
 
 impl TrainingTasks for RandomFeasibleTasks {
-    fn name(&self) -> &'static str {
-        "randst"
+    fn method(&self) -> Method {
+        Method::Randst
     }
 
     fn reseed(&mut self, seed: u64) {
@@ -107,19 +108,45 @@ impl FileTasks {
             rng: ChaCha8Rng::seed_from_u64(seed),
         }
     }
+
+    /// The source of `cfg`: `tasks.file`, or the map folder's
+    /// trajectories.json, each trajectory checked against the map.
+    pub fn from_config(cfg: &TrainConfig, terrain: &Terrain) -> Result<Self> {
+        let file = cfg
+            .tasks
+            .file
+            .clone()
+            .or_else(|| terrain.dir.as_ref().map(|d| d.join("trajectories.json")))
+            .expect("validated: a file or a map folder");
+        let t = tacl_tasks::io::load(&file)?;
+        if t.is_empty() {
+            return Err(TrainError::io(&file, "no trajectories in the file"));
+        }
+        for (i, tr) in t.iter().enumerate() {
+            tr.check_on(&terrain.map).map_err(|reason| {
+                let e = SimError::Task {
+                    id: tr.id,
+                    env: 0,
+                    reason,
+                };
+                TrainError::io(&file, format!("trajectory {i}: {e}"))
+            })?;
+        }
+        Ok(Self::new(t, cfg.seed))
+    }
 }
 
 impl TaskSource for FileTasks {
-    fn next_task(&mut self, _env: usize, task: &mut Task) -> tacl_sim::Result<()> {
+    fn next_task(&mut self, _env: usize, task: &mut Trajectory) -> tacl_sim::Result<()> {
         let k = self.rng.random_range(0..self.trajectories.len());
-        fill_task(task, &self.trajectories[k]);
+        task.copy_from(&self.trajectories[k]);
         Ok(())
     }
 }
 
 impl TrainingTasks for FileTasks {
-    fn name(&self) -> &'static str {
-        "file"
+    fn method(&self) -> Method {
+        Method::File
     }
 
     fn reseed(&mut self, seed: u64) {

@@ -218,7 +218,14 @@ fn run_ppo(a: &PpoArgs) -> Result<()> {
         "bench ppo: batch {} x {} on {} threads ...",
         a.steps, a.envs, a.threads
     );
-    let r = tacl_learn::bench::ppo_update(a.envs, a.steps, a.threads, a.seed, a.repeats)?;
+    let r = tacl_learn::bench::ppo_update(
+        tacl_train::policy::obs_layout(),
+        a.envs,
+        a.steps,
+        a.threads,
+        a.seed,
+        a.repeats,
+    )?;
     let peak = tacl_learn::bench::matmul_peak_gflops(2048, a.threads);
     let out = std::process::Command::new(&a.python)
         .arg(&a.script)

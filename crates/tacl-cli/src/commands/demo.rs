@@ -6,7 +6,7 @@
 use std::path::PathBuf;
 
 use anyhow::Result;
-use tacl_eval::experiment::{self, ExperimentConfig};
+use tacl_experiment::ExperimentConfig;
 
 /// The embedded default.
 const DEMO: &str = include_str!("../../../../configs/experiments/demo.toml");
@@ -30,7 +30,7 @@ pub fn run(a: &DemoArgs) -> Result<()> {
     // `init_policy` (for `tacl experiment`) is replaced by it.
     std::fs::create_dir_all(&a.out)?;
     let policy = a.out.join("initial-policy.safetensors");
-    tacl_train::runner::write_atomic_bytes(&policy, POLICY)?;
+    tacl_terrain::io::write_bytes_atomic(&policy, POLICY)?;
     let mut table: toml::Table = toml::from_str(DEMO)?;
     if let Some(toml::Value::Table(t)) = table.get_mut("train")
         && let Some(toml::Value::Table(r)) = t.get_mut("runner")
@@ -45,7 +45,7 @@ pub fn run(a: &DemoArgs) -> Result<()> {
         cfg.env_steps = s;
         cfg.validate()?;
     }
-    let s = experiment::run(&cfg, &a.out, true)?;
+    let s = tacl_experiment::run(&cfg, &a.out, true)?;
     for (m, r) in &s.methods {
         println!(
             "{m}: {} success {:.1} % [{:.1}, {:.1}] after {} env steps ({:.0} s of training)",

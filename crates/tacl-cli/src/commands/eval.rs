@@ -104,7 +104,7 @@ pub fn run(a: &EvalArgs) -> Result<()> {
         println!("  sampler energy (last update) {e:.4}");
     }
     if let Some(p) = &a.json {
-        tacl_eval::experiment::write_json(p, &r)?;
+        tacl_eval::write_json(p, &r)?;
     }
     Ok(())
 }

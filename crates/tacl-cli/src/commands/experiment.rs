@@ -1,38 +1,110 @@
-//! `tacl experiment`: methods trained at equal budget, evaluated, reported.
+//! `tacl experiment`: methods trained at equal budget, evaluated, reported;
+//! parts of it (some runs, only the evaluations), or a snapshot of it.
 
 use std::path::PathBuf;
 
-use anyhow::Result;
-use tacl_eval::experiment::{self, ExperimentConfig};
+use anyhow::{Result, bail};
+use tacl_experiment::{ExperimentConfig, RunOptions};
+use tacl_train::Method;
 
 /// Arguments of `tacl experiment`.
 #[derive(clap::Args, Debug)]
 pub struct ExperimentArgs {
-    /// Experiment file (TOML; see configs/experiments/).
+    /// Experiment file (TOML; see configs/experiments/). May be left out when
+    /// --out already holds an experiment (its experiment.toml is read).
     #[arg(long)]
-    pub config: PathBuf,
+    pub config: Option<PathBuf>,
     /// Output folder (runs/, evals/, figures/, report.md, summary.json);
     /// running again resumes and skips finished parts.
     #[arg(long)]
     pub out: PathBuf,
+    /// Only the runs of these methods (comma-separated); no report is written.
+    /// Several processes can share one experiment folder this way.
+    #[arg(long, value_delimiter = ',')]
+    pub methods: Option<Vec<String>>,
+    /// Only the runs of these seeds (comma-separated); no report is written.
+    #[arg(long, value_delimiter = ',')]
+    pub seeds: Option<Vec<u64>>,
+    /// Train nothing: evaluate the checkpoints the runs have so far (beside a
+    /// training process), writing the files the experiment would.
+    #[arg(long)]
+    pub eval_only: bool,
+    /// With --eval-only: look again every this many seconds until every run
+    /// is trained and evaluated.
+    #[arg(long)]
+    pub watch: Option<f64>,
+    /// Threads of the evaluations (default: each run's runner.num_threads).
+    #[arg(long)]
+    pub eval_threads: Option<usize>,
+    /// Write a snapshot of --out here instead of running: what resuming and
+    /// the report need (see docs/evaluation.md), to carry to the next machine.
+    #[arg(long)]
+    pub snapshot: Option<PathBuf>,
 }
 
 /// Runs `tacl experiment`.
 pub fn run(a: &ExperimentArgs) -> Result<()> {
-    let cfg = ExperimentConfig::load(&a.config)?;
-    let s = experiment::run(&cfg, &a.out, true)?;
-    for (m, r) in &s.methods {
-        println!(
-            "{m}: {} success {:.1} % [{:.1}, {:.1}] ({} trials, {} env steps, {:.0} s)",
-            s.protocol,
-            100.0 * r.success,
-            100.0 * r.ci_low,
-            100.0 * r.ci_high,
-            r.trials,
-            r.env_steps,
-            r.wall_s
-        );
+    let saved = a.out.join("experiment.toml");
+    let cfg = match &a.config {
+        Some(p) => ExperimentConfig::load(p)?,
+        None if saved.is_file() => ExperimentConfig::load(&saved)?,
+        None => bail!(
+            "{}: not an experiment folder (no experiment.toml); pass --config",
+            a.out.display()
+        ),
+    };
+    if let Some(dst) = &a.snapshot {
+        for r in tacl_experiment::snapshot::snapshot(&cfg, &a.out, dst)? {
+            println!("{}: checkpoints {:?}", r.name, r.checkpoints);
+        }
+        println!("snapshot: {}", dst.display());
+        return Ok(());
     }
-    println!("report: {}", a.out.join("report.md").display());
-    Ok(())
+    if a.watch.is_some() && !a.eval_only {
+        bail!("--watch goes with --eval-only");
+    }
+    if let Some(w) = a.watch
+        && !(w.is_finite() && (1.0..=86400.0).contains(&w))
+    {
+        bail!("--watch: {w} is outside the range [1, 86400] s");
+    }
+    let opts = RunOptions {
+        methods: a
+            .methods
+            .as_ref()
+            .map(|m| m.iter().map(|n| Method::parse(n)).collect())
+            .transpose()?,
+        seeds: a.seeds.clone(),
+        eval_only: a.eval_only,
+        eval_threads: a.eval_threads,
+        progress: true,
+    };
+    loop {
+        let summary = tacl_experiment::run_with(&cfg, &a.out, &opts)?;
+        if let Some(s) = summary {
+            for (m, r) in &s.methods {
+                println!(
+                    "{m}: {} success {:.1} % [{:.1}, {:.1}] ({} trials, {} env steps, {:.0} s)",
+                    s.protocol,
+                    100.0 * r.success,
+                    100.0 * r.ci_low,
+                    100.0 * r.ci_high,
+                    r.trials,
+                    r.env_steps,
+                    r.wall_s
+                );
+            }
+            println!("report: {}", a.out.join("report.md").display());
+            return Ok(());
+        }
+        let Some(w) = a.watch else {
+            println!("no report (only part of the experiment was asked for)");
+            return Ok(());
+        };
+        if tacl_experiment::all_evaluated(&cfg, &a.out, &opts)? {
+            println!("every run trained and evaluated");
+            return Ok(());
+        }
+        std::thread::sleep(std::time::Duration::from_secs_f64(w));
+    }
 }

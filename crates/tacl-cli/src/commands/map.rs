@@ -219,9 +219,7 @@ pub fn generate_preset(
             let mut overlay = Overlay::default();
             for t in &h.trajectories {
                 let colour = family_colour(t.family);
-                let mut path = vec![t.spawn_m];
-                path.extend(&t.waypoints_m);
-                overlay.paths.push((path, colour));
+                overlay.paths.push((t.path_m(), colour));
                 overlay
                     .dots
                     .extend(t.waypoints_m.iter().map(|&p| (p, colour, 2)));

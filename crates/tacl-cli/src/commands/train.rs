@@ -50,7 +50,7 @@ pub fn run(a: &TrainArgs) -> Result<()> {
             c.runner.max_wall_s = s;
         }
         if let Some(m) = &a.method {
-            c.tasks.source = m.clone();
+            c.tasks.source = tacl_train::Method::parse(m)?;
         }
         c.validate()?;
     }

@@ -56,7 +56,7 @@ pub static TORCH: std::sync::Mutex<()> = std::sync::Mutex::new(());
 /// Takes the turn and seeds libtorch's generator.
 pub fn torch_turn(seed: i64) -> std::sync::MutexGuard<'static, ()> {
     let g = TORCH.lock().unwrap_or_else(|e| e.into_inner());
-    tacl_learn::tch::manual_seed(seed);
+    tch::manual_seed(seed);
     g
 }
 

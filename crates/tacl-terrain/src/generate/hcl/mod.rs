@@ -257,6 +257,16 @@ pub struct HclTrajectory {
     pub obstacles: Vec<HclObstacle>,
 }
 
+impl HclTrajectory {
+    /// The lane as a task: `[spawn, goal 0, ..., goal 7]`, world m.
+    pub fn path_m(&self) -> Vec<[f32; 2]> {
+        let mut w = Vec::with_capacity(self.waypoints_m.len() + 1);
+        w.push(self.spawn_m);
+        w.extend(&self.waypoints_m);
+        w
+    }
+}
+
 /// The generated curriculum map.
 #[derive(Clone, Debug)]
 pub struct HclMap {

@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use tacl_eval::experiment::{self, ExperimentConfig};
+use tacl_experiment::ExperimentConfig;
 
 /// libtorch's seed and thread count are process-wide: two experiments
 /// training at once in one test process would disturb each other's draws.
@@ -95,7 +95,7 @@ margin_m = 1.0"#
     );
     let cfg = ExperimentConfig::parse(&text, dir.path()).unwrap();
     let out = dir.path().join("exp");
-    let s = experiment::run(&cfg, &out, false).unwrap();
+    let s = tacl_experiment::run(&cfg, &out, false).unwrap();
     assert_eq!(s.methods.len(), 3);
     for m in s.methods.values() {
         assert!(m.trials > 0 && (0.0..=1.0).contains(&m.success));
@@ -195,7 +195,7 @@ margin_m = 1.0"#
     let stamp = |p: &Path| std::fs::metadata(p).unwrap().modified().unwrap();
     let f = evals.join("map-a-climb-00000006.json");
     let (before, bytes) = (stamp(&f), std::fs::read(&f).unwrap());
-    experiment::run(&cfg, &out, false).unwrap();
+    tacl_experiment::run(&cfg, &out, false).unwrap();
     assert_eq!(stamp(&f), before);
     assert_eq!(std::fs::read(&f).unwrap(), bytes);
 }
@@ -232,8 +232,8 @@ border_m = 1.0"#
     // its configuration, and the experiment starts it over.
     let run = &cfg.runs().unwrap()[0];
     let run_dir = out.join("runs").join(&run.name);
-    tacl_train::runner::prepare_run_dir(Some(&run.config), &run_dir, false).unwrap();
-    let s = experiment::run(&cfg, &out, false).unwrap();
+    tacl_train::run_dir::prepare_run_dir(Some(&run.config), &run_dir, false).unwrap();
+    let s = tacl_experiment::run(&cfg, &out, false).unwrap();
     assert!(
         run_dir
             .join("checkpoints/ckpt_00000002/state.json")

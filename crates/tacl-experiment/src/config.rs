@@ -1,0 +1,279 @@
+//! The experiment file: methods x seeds at one environment-step budget, the
+//! protocols to evaluate, and the training configuration every run starts
+//! from.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use tacl_eval::{Protocol, ProtocolConfig};
+
+use crate::error::{ExperimentError, Result};
+use tacl_train::{Method, TrainConfig};
+
+/// An experiment file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ExperimentConfig {
+    /// Title of the report.
+    pub title: String,
+    /// Methods to train: `tacl`, `randst`, `hcl`, `tacl-nocvae`.
+    pub methods: Vec<Method>,
+    /// One run per method and seed (the run's `seed`).
+    pub seeds: Vec<u64>,
+    /// Environment steps of every run: the equal budget. Range [1, 10^13].
+    pub env_steps: u64,
+    /// Checkpoints at multiples of this many iterations are evaluated (also
+    /// the runs' `runner.save_interval`, so a run killed between two of them
+    /// redoes up to this many iterations). Not saved more often: the runner
+    /// restarts every environment at each checkpoint, which is what makes a
+    /// resumed run equal an uninterrupted one, and restarts every few
+    /// iterations would cut most episodes short (a tiny experiment saving
+    /// every iteration made no curriculum update at all). Range [1, 10^6].
+    pub eval_every_iterations: u64,
+    /// Protocols run on every evaluated checkpoint.
+    pub protocols: Vec<Protocol>,
+    /// The study's headline protocol (summary.json); the first of `protocols`
+    /// when unset.
+    pub headline: Option<Protocol>,
+    /// Parallel environments of the evaluations.
+    pub eval_envs: usize,
+    /// Seed of the evaluation trials (the same for every run).
+    pub eval_seed: u64,
+    /// Protocol sizes.
+    pub protocol: ProtocolConfig,
+    /// A training configuration file the runs start from (relative to the
+    /// experiment file); `[train]` then overrides its fields.
+    pub base_config: Option<PathBuf>,
+    /// Training configuration (the base for every run; `seed`,
+    /// `tasks.source`, `runner.max_env_steps`, `runner.max_iterations` (the
+    /// budget's iterations), `runner.save_interval` and
+    /// `runner.keep_checkpoints` (all kept) are set per run).
+    pub train: toml::Table,
+}
+
+impl Default for ExperimentConfig {
+    fn default() -> Self {
+        Self {
+            title: "tacl experiment".into(),
+            methods: vec![Method::Tacl, Method::Randst],
+            seeds: vec![1, 2],
+            env_steps: 10_000_000,
+            eval_every_iterations: 200,
+            protocols: vec![Protocol::MapAClimb],
+            headline: None,
+            eval_envs: 256,
+            eval_seed: 1,
+            protocol: ProtocolConfig::default(),
+            base_config: None,
+            train: toml::Table::new(),
+        }
+    }
+}
+
+/// The methods an experiment compares (every method but `file`).
+const METHODS: [Method; 4] = [
+    Method::Tacl,
+    Method::Randst,
+    Method::Hcl,
+    Method::TaclNoCvae,
+];
+
+fn merge(base: &mut toml::Table, over: &toml::Table) {
+    for (k, v) in over {
+        match (base.get_mut(k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge(b, o),
+            _ => {
+                base.insert(k.clone(), v.clone());
+            }
+        }
+    }
+}
+
+/// Makes the file paths of a training configuration table (`init_policy`,
+/// `map.dir`, `tasks.file`) absolute, relative ones taken from `base_dir`.
+fn resolve_paths(train: &mut toml::Table, base_dir: &Path) {
+    for (table, key) in [("runner", "init_policy"), ("map", "dir"), ("tasks", "file")] {
+        if let Some(toml::Value::Table(t)) = train.get_mut(table)
+            && let Some(toml::Value::String(p)) = t.get_mut(key)
+            && Path::new(p.as_str()).is_relative()
+        {
+            *p = base_dir.join(p.as_str()).display().to_string();
+        }
+    }
+}
+
+/// One training run of an experiment.
+#[derive(Clone, Debug)]
+pub struct RunSpec {
+    /// `<method>-seed<seed>`.
+    pub name: String,
+    /// The method.
+    pub method: Method,
+    /// The seed.
+    pub seed: u64,
+    /// Its full training configuration.
+    pub config: TrainConfig,
+}
+
+impl ExperimentConfig {
+    /// Reads and checks an experiment file.
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|e| ExperimentError::io(path, e))?;
+        let base = tacl_train::config::absolute_dir(path.parent());
+        Self::parse(&text, &base).map_err(|e| match e {
+            ExperimentError::Config { field, reason } => ExperimentError::Config {
+                field: format!("{}: {field}", path.display()),
+                reason,
+            },
+            e => e,
+        })
+    }
+
+    /// Parses an experiment from TOML text; relative paths are taken from
+    /// `base_dir`.
+    pub fn parse(text: &str, base_dir: &Path) -> Result<Self> {
+        let mut cfg: Self = toml::from_str(text).map_err(|e| {
+            ExperimentError::config(&tacl_train::config::toml_location(text, &e), e.message())
+        })?;
+        if let Some(b) = &mut cfg.base_config
+            && b.is_relative()
+        {
+            *b = base_dir.join(&*b);
+        }
+        // Paths inside [train] are relative to the experiment file too.
+        resolve_paths(&mut cfg.train, base_dir);
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// Checks every field.
+    pub fn validate(&self) -> Result<()> {
+        if self.methods.is_empty() {
+            return Err(ExperimentError::config("methods", "at least one method"));
+        }
+        for m in &self.methods {
+            if !METHODS.contains(m) {
+                return Err(ExperimentError::config(
+                    "methods",
+                    format!(
+                        "unknown method `{m}`; valid: {}",
+                        METHODS.map(Method::name).join(", ")
+                    ),
+                ));
+            }
+        }
+        if self.seeds.is_empty() {
+            return Err(ExperimentError::config("seeds", "at least one seed"));
+        }
+        if !(1..=10_000_000_000_000).contains(&self.env_steps) {
+            return Err(ExperimentError::config(
+                "env_steps",
+                format!(
+                    "{} is out of range; the range is [1, 10^13]",
+                    self.env_steps
+                ),
+            ));
+        }
+        if !(1..=1_000_000).contains(&self.eval_every_iterations) {
+            return Err(ExperimentError::config(
+                "eval_every_iterations",
+                format!(
+                    "{} is out of range; the range is [1, 10^6]",
+                    self.eval_every_iterations
+                ),
+            ));
+        }
+        if self.protocols.is_empty() {
+            return Err(ExperimentError::config(
+                "protocols",
+                "at least one protocol",
+            ));
+        }
+        if let Some(h) = self.headline
+            && !self.protocols.contains(&h)
+        {
+            return Err(ExperimentError::config(
+                "headline",
+                format!("`{h}` is not one of `protocols`"),
+            ));
+        }
+        if !(1..=65536).contains(&self.eval_envs) {
+            return Err(ExperimentError::config(
+                "eval_envs",
+                format!(
+                    "{} is out of range; the range is [1, 65536]",
+                    self.eval_envs
+                ),
+            ));
+        }
+        self.protocol.validate()?;
+        for r in self.runs()? {
+            r.config
+                .validate()
+                .map_err(|e| ExperimentError::config(&format!("train (run {})", r.name), e))?;
+        }
+        Ok(())
+    }
+
+    /// The headline protocol.
+    pub fn headline(&self) -> Protocol {
+        self.headline.unwrap_or(self.protocols[0])
+    }
+
+    /// The runs, in seed then method order: a study cut short still compares
+    /// every method on its first seeds.
+    pub fn runs(&self) -> Result<Vec<RunSpec>> {
+        let mut base = match &self.base_config {
+            Some(p) => {
+                let text = std::fs::read_to_string(p).map_err(|e| ExperimentError::io(p, e))?;
+                let mut t =
+                    toml::from_str::<toml::Table>(&text).map_err(|e| ExperimentError::io(p, e))?;
+                // A training configuration's paths are relative to its file.
+                resolve_paths(&mut t, &tacl_train::config::absolute_dir(p.parent()));
+                t
+            }
+            None => toml::Table::new(),
+        };
+        merge(&mut base, &self.train);
+        let mut out = Vec::new();
+        for &seed in &self.seeds {
+            for m in &self.methods {
+                let mut t = base.clone();
+                t.insert("seed".into(), toml::Value::Integer(seed as i64));
+                let mut tasks = toml::Table::new();
+                tasks.insert("source".into(), toml::Value::String(m.name().into()));
+                // The iterations the budget takes (the progress bar's length).
+                let per_it = {
+                    let c: TrainConfig = toml::Value::Table(t.clone()).try_into().map_err(
+                        |e: toml::de::Error| ExperimentError::config("train", e.message()),
+                    )?;
+                    (c.runner.num_envs * c.runner.steps_per_env).max(1) as u64
+                };
+                let iterations = self.env_steps.div_ceil(per_it).clamp(1, 1_000_000_000);
+                let mut runner = toml::Table::new();
+                for (k, v) in [
+                    ("max_env_steps", self.env_steps as i64),
+                    ("save_interval", self.eval_every_iterations as i64),
+                    ("keep_checkpoints", 0),
+                    ("max_iterations", iterations as i64),
+                ] {
+                    runner.insert(k.into(), toml::Value::Integer(v));
+                }
+                let mut over = toml::Table::new();
+                over.insert("tasks".into(), toml::Value::Table(tasks));
+                over.insert("runner".into(), toml::Value::Table(runner));
+                merge(&mut t, &over);
+                let config: TrainConfig = toml::Value::Table(t)
+                    .try_into()
+                    .map_err(|e: toml::de::Error| ExperimentError::config("train", e.message()))?;
+                out.push(RunSpec {
+                    name: format!("{m}-seed{seed}"),
+                    method: *m,
+                    seed,
+                    config,
+                });
+            }
+        }
+        Ok(out)
+    }
+}

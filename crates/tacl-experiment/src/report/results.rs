@@ -1,0 +1,109 @@
+//! The headline section: every method's success on every protocol at the
+//! end of training, the pairwise comparison on the headline protocol, and
+//! `summary.json`'s figures.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+
+use tacl_eval::{EvalReport, Rate};
+
+use crate::Result;
+
+use super::common::{pct, pooled};
+use super::{Ctx, MethodSummary, Summary};
+use crate::layout::read_evals;
+
+/// Writes the results table and returns the summary.
+pub(crate) fn headline(ctx: &Ctx, md: &mut String) -> Result<Summary> {
+    let (cfg, layout, methods) = (ctx.cfg, ctx.layout, &ctx.methods);
+    // Headline table and summary.
+    let headline = cfg.headline();
+    let mut summary = Summary {
+        title: cfg.title.clone(),
+        protocol: headline,
+        methods: BTreeMap::new(),
+    };
+    let _ = writeln!(md, "## Results at the end of training\n");
+    let _ = writeln!(
+        md,
+        "| method | protocol | success | env steps | wall time |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|");
+    for m in methods {
+        for &p in &cfg.protocols {
+            let finals: Vec<EvalReport> = ctx
+                .runs_of(*m)
+                .filter_map(|r| read_evals(layout, &r.name, p).pop())
+                .collect();
+            if finals.is_empty() {
+                continue;
+            }
+            let refs: Vec<&EvalReport> = finals.iter().collect();
+            let rate = pooled(&refs);
+            let wall: f64 = ctx
+                .runs_of(*m)
+                .filter_map(|r| {
+                    tacl_train::checkpoint::Checkpoints::new(&layout.run_dir(&r.name))
+                        .latest()
+                        .and_then(|(_, d)| tacl_train::checkpoint::Checkpoints::read_state(&d).ok())
+                })
+                .map(|s| s.wall_s)
+                .sum();
+            let steps = finals.iter().map(|f| f.env_steps).max().unwrap_or(0);
+            let _ = writeln!(
+                md,
+                "| {m} | {p} | {} | {steps} | {:.0} s |",
+                pct(&rate),
+                wall
+            );
+            if p == headline {
+                summary.methods.insert(
+                    m.to_string(),
+                    MethodSummary {
+                        success: rate.rate,
+                        ci_low: rate.ci_low,
+                        ci_high: rate.ci_high,
+                        trials: rate.trials,
+                        env_steps: steps,
+                        wall_s: wall,
+                        seeds: ctx.runs_of(*m).map(|r| r.seed).collect(),
+                        per_seed: finals.iter().map(|f| f.success.rate).collect(),
+                    },
+                );
+            }
+        }
+    }
+    let ms: Vec<(&String, &MethodSummary)> = summary.methods.iter().collect();
+    for (i, a) in ms.iter().enumerate() {
+        for b in &ms[i + 1..] {
+            let (ra, rb) = (
+                Rate {
+                    rate: a.1.success,
+                    ci_low: a.1.ci_low,
+                    ci_high: a.1.ci_high,
+                    ..Default::default()
+                },
+                Rate {
+                    rate: b.1.success,
+                    ci_low: b.1.ci_low,
+                    ci_high: b.1.ci_high,
+                    ..Default::default()
+                },
+            );
+            let _ = writeln!(
+                md,
+                "\n{} vs {} on {headline}: {:.1} % vs {:.1} %, intervals {}.",
+                a.0,
+                b.0,
+                100.0 * a.1.success,
+                100.0 * b.1.success,
+                if ra.separated_from(&rb) {
+                    "do not overlap"
+                } else {
+                    "overlap (not separated)"
+                }
+            );
+        }
+    }
+    Ok(summary)
+}

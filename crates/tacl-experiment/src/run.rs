@@ -1,0 +1,212 @@
+//! Running an experiment: every run trained (resuming unfinished ones), its
+//! checkpoints evaluated, the report written. Every part is a file; a part
+//! whose file exists is not redone, so a killed experiment resumes where it
+//! stopped, and several processes may share one experiment folder, each
+//! taking some of its runs (`--methods`, `--seeds`) or only its evaluations
+//! (`--eval-only`).
+
+use std::path::Path;
+
+use tacl_eval::{EvalOptions, evaluate, write_json};
+use tacl_train::checkpoint::Checkpoints;
+use tacl_train::{Method, TrainOptions};
+
+use crate::config::{ExperimentConfig, RunSpec};
+use crate::error::{ExperimentError, Result};
+use crate::layout::Layout;
+use crate::report::Summary;
+
+/// Which parts of an experiment one call does.
+#[derive(Clone, Debug, Default)]
+pub struct RunOptions {
+    /// Only the runs of these methods (all when `None`).
+    pub methods: Option<Vec<Method>>,
+    /// Only the runs of these seeds (all when `None`).
+    pub seeds: Option<Vec<u64>>,
+    /// Train nothing: evaluate the checkpoints there are (a run's last one
+    /// only once it is trained) and write no report.
+    pub eval_only: bool,
+    /// Evaluation threads (default: each run's `runner.num_threads`).
+    pub eval_threads: Option<usize>,
+    /// Progress bars.
+    pub progress: bool,
+}
+
+impl RunOptions {
+    /// Every part, with progress bars when `progress`.
+    pub fn all(progress: bool) -> Self {
+        Self {
+            progress,
+            ..Default::default()
+        }
+    }
+
+    /// Whether the call does every run (and so writes the report).
+    pub fn whole(&self) -> bool {
+        self.methods.is_none() && self.seeds.is_none() && !self.eval_only
+    }
+
+    fn takes(&self, r: &RunSpec) -> bool {
+        self.methods.as_ref().is_none_or(|m| m.contains(&r.method))
+            && self.seeds.as_ref().is_none_or(|s| s.contains(&r.seed))
+    }
+
+    /// Checks the filters against the experiment's methods and seeds.
+    pub fn validate(&self, cfg: &ExperimentConfig) -> Result<()> {
+        if let Some(m) = self
+            .methods
+            .iter()
+            .flatten()
+            .find(|m| !cfg.methods.contains(m))
+        {
+            return Err(ExperimentError::config(
+                "--methods",
+                format!("`{m}` is not one of the experiment's methods"),
+            ));
+        }
+        if let Some(s) = self.seeds.iter().flatten().find(|s| !cfg.seeds.contains(s)) {
+            return Err(ExperimentError::config(
+                "--seeds",
+                format!("{s} is not one of the experiment's seeds {:?}", cfg.seeds),
+            ));
+        }
+        if self.eval_threads == Some(0) {
+            return Err(ExperimentError::config(
+                "--eval-threads",
+                "0 is outside the range [1, 1024]",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Trains every run (resuming unfinished ones), evaluates every checkpoint at
+/// `eval_every_iterations` and the last one, and writes the report.
+pub fn run(cfg: &ExperimentConfig, out: &Path, progress: bool) -> Result<Summary> {
+    run_with(cfg, out, &RunOptions::all(progress))?
+        .ok_or_else(|| ExperimentError::config("report", "not written"))
+}
+
+/// Does the parts `opts` asks for; returns the summary when it wrote the
+/// report (every run, training included).
+pub fn run_with(cfg: &ExperimentConfig, out: &Path, opts: &RunOptions) -> Result<Option<Summary>> {
+    opts.validate(cfg)?;
+    std::fs::create_dir_all(out).map_err(|e| ExperimentError::io(out, e))?;
+    let layout = Layout {
+        root: out.to_path_buf(),
+    };
+    let text = toml::to_string(cfg).map_err(|e| ExperimentError::io(out, e))?;
+    tacl_terrain::io::write_bytes_atomic(&out.join("experiment.toml"), text.as_bytes())?;
+    let runs = cfg.runs()?;
+    for r in runs.iter().filter(|r| opts.takes(r)) {
+        if !opts.eval_only {
+            train_run(cfg, &layout, r, opts.progress)?;
+        }
+        evaluate_run(cfg, &layout, r, opts)?;
+    }
+    if !opts.whole() {
+        return Ok(None);
+    }
+    crate::report::write(cfg, &layout, &runs).map(Some)
+}
+
+/// Whether every run of `opts` is trained and every checkpoint it evaluates
+/// has its evaluations (what `--watch` waits for).
+pub fn all_evaluated(cfg: &ExperimentConfig, out: &Path, opts: &RunOptions) -> Result<bool> {
+    let layout = Layout {
+        root: out.to_path_buf(),
+    };
+    for r in cfg.runs()?.iter().filter(|r| opts.takes(r)) {
+        if !layout.finished(&r.name, cfg.env_steps) || !pending(cfg, &layout, r, false).is_empty() {
+            return Ok(false);
+        }
+    }
+    Ok(true)
+}
+
+/// Trains (or resumes) a run until its budget is spent.
+fn train_run(cfg: &ExperimentConfig, layout: &Layout, r: &RunSpec, progress: bool) -> Result<()> {
+    let dir = layout.run_dir(&r.name);
+    if layout.finished(&r.name, cfg.env_steps) {
+        eprintln!("{}: trained ({}), skipping", r.name, dir.display());
+        return Ok(());
+    }
+    // A run killed before its first checkpoint left its folder (and
+    // configuration) behind: resuming it starts it over.
+    let resume = dir.join("config.toml").is_file();
+    let note = match Checkpoints::new(&dir).latest() {
+        Some(_) => " (resuming)",
+        None if resume => " (starting over: no checkpoint yet)",
+        None => "",
+    };
+    eprintln!("{}: training {} env steps{note}", r.name, cfg.env_steps);
+    let mut c = r.config.clone();
+    c.runner.progress = progress;
+    tacl_train::train(
+        (!resume).then_some(&c),
+        &dir,
+        &TrainOptions {
+            resume,
+            stop_after: 0,
+        },
+    )?;
+    Ok(())
+}
+
+/// The (iteration, protocol) pairs of a run still to evaluate: checkpoints at
+/// multiples of `eval_every_iterations`, and the last one when the run's
+/// training is over (`trained`; otherwise once its budget is spent).
+fn pending(
+    cfg: &ExperimentConfig,
+    layout: &Layout,
+    r: &RunSpec,
+    trained: bool,
+) -> Vec<(u64, tacl_eval::Protocol)> {
+    let ckpts = Checkpoints::new(&layout.run_dir(&r.name)).list();
+    let last = ckpts
+        .last()
+        .map(|c| c.0)
+        .filter(|_| trained || layout.finished(&r.name, cfg.env_steps));
+    let mut out = Vec::new();
+    for (it, _) in &ckpts {
+        if !(it.is_multiple_of(cfg.eval_every_iterations) || Some(*it) == last) {
+            continue;
+        }
+        for &p in &cfg.protocols {
+            if !layout.eval_file(&r.name, p, *it).is_file() {
+                out.push((*it, p));
+            }
+        }
+    }
+    out
+}
+
+/// Evaluates what [`pending`] lists.
+fn evaluate_run(
+    cfg: &ExperimentConfig,
+    layout: &Layout,
+    r: &RunSpec,
+    opts: &RunOptions,
+) -> Result<()> {
+    let dir = layout.run_dir(&r.name);
+    for (it, p) in pending(cfg, layout, r, !opts.eval_only) {
+        let eval = EvalOptions {
+            protocol: cfg.protocol.clone(),
+            num_envs: cfg.eval_envs,
+            num_threads: opts.eval_threads.unwrap_or(r.config.runner.num_threads),
+            seed: cfg.eval_seed,
+            progress: opts.progress,
+        };
+        let rep = evaluate(&dir, Some(it), p, &eval)?;
+        eprintln!(
+            "{} @ {it}: {p} success {:.1} % [{:.1}, {:.1}] over {} trials",
+            r.name,
+            100.0 * rep.success.rate,
+            100.0 * rep.success.ci_low,
+            100.0 * rep.success.ci_high,
+            rep.success.trials
+        );
+        write_json(&layout.eval_file(&r.name, p, it), &rep)?;
+    }
+    Ok(())
+}

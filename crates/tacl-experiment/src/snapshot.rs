@@ -1,0 +1,96 @@
+//! Carrying an unfinished experiment to the next machine: a copy of its
+//! folder with what resuming and the report need, and nothing else.
+//!
+//! Kept: `experiment.toml`, `evals/`, and for every run its `config.toml`,
+//! `metrics.jsonl`, `curriculum/`, the newest checkpoint and every checkpoint
+//! at `eval_every_iterations` that still lacks an evaluation. Dropped: `tb/`
+//! (a resumed run starts a new event file), the report and figures (rewritten),
+//! evaluated checkpoints, runs without a checkpoint (they start over).
+
+use std::path::Path;
+
+use tacl_train::checkpoint::Checkpoints;
+
+use crate::config::ExperimentConfig;
+use crate::error::{ExperimentError, Result};
+use crate::layout::Layout;
+
+/// What a snapshot kept of one run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SnapshotRun {
+    /// The run.
+    pub name: String,
+    /// Checkpoints kept (iterations).
+    pub checkpoints: Vec<u64>,
+}
+
+/// Writes the snapshot of the experiment in `out` to `dst` (replaced whole,
+/// through a staging folder beside it).
+pub fn snapshot(cfg: &ExperimentConfig, out: &Path, dst: &Path) -> Result<Vec<SnapshotRun>> {
+    let layout = Layout {
+        root: out.to_path_buf(),
+    };
+    let name = dst
+        .file_name()
+        .ok_or_else(|| ExperimentError::io(dst, "not a folder name"))?;
+    let tmp = dst.with_file_name(format!("{}.tmp", name.to_string_lossy()));
+    if tmp.exists() {
+        std::fs::remove_dir_all(&tmp).map_err(|e| ExperimentError::io(&tmp, e))?;
+    }
+    std::fs::create_dir_all(&tmp).map_err(|e| ExperimentError::io(&tmp, e))?;
+    copy(&out.join("experiment.toml"), &tmp.join("experiment.toml"))?;
+    copy(&out.join("evals"), &tmp.join("evals"))?;
+    let mut kept = Vec::new();
+    for r in cfg.runs()? {
+        let ckpts = Checkpoints::new(&layout.run_dir(&r.name)).list();
+        if ckpts.is_empty() {
+            continue;
+        }
+        let src = layout.run_dir(&r.name);
+        let run_dst = tmp.join("runs").join(&r.name);
+        std::fs::create_dir_all(&run_dst).map_err(|e| ExperimentError::io(&run_dst, e))?;
+        for f in ["config.toml", "metrics.jsonl", "curriculum"] {
+            copy(&src.join(f), &run_dst.join(f))?;
+        }
+        let mut its = Vec::new();
+        for (i, (it, dir)) in ckpts.iter().enumerate() {
+            let waiting = it.is_multiple_of(cfg.eval_every_iterations)
+                && cfg
+                    .protocols
+                    .iter()
+                    .any(|&p| !layout.eval_file(&r.name, p, *it).is_file());
+            if i + 1 == ckpts.len() || waiting {
+                let name = dir.file_name().expect("a checkpoint folder");
+                copy(dir, &run_dst.join("checkpoints").join(name))?;
+                its.push(*it);
+            }
+        }
+        kept.push(SnapshotRun {
+            name: r.name.clone(),
+            checkpoints: its,
+        });
+    }
+    if dst.exists() {
+        std::fs::remove_dir_all(dst).map_err(|e| ExperimentError::io(dst, e))?;
+    }
+    std::fs::rename(&tmp, dst).map_err(|e| ExperimentError::io(dst, e))?;
+    Ok(kept)
+}
+
+/// Copies a file or a folder (recursively); nothing when `from` is missing.
+fn copy(from: &Path, to: &Path) -> Result<()> {
+    let err = |e: std::io::Error| ExperimentError::io(from, e);
+    if from.is_file() {
+        if let Some(d) = to.parent() {
+            std::fs::create_dir_all(d).map_err(err)?;
+        }
+        std::fs::copy(from, to).map_err(err)?;
+    } else if from.is_dir() {
+        std::fs::create_dir_all(to).map_err(err)?;
+        for e in std::fs::read_dir(from).map_err(err)? {
+            let e = e.map_err(err)?;
+            copy(&e.path(), &to.join(e.file_name()))?;
+        }
+    }
+    Ok(())
+}
