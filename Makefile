@@ -26,6 +26,7 @@ demo: build
 lint: setup
 	$(CARGO) fmt --all -- --check
 	$(CARGO) clippy --workspace --all-targets --locked -- -D warnings
+	python3 scripts/module-cycles.py .
 
 test: lint
 	$(CARGO) test --workspace --locked

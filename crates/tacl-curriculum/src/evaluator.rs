@@ -5,17 +5,16 @@
 use std::path::{Path, PathBuf};
 
 use rand_chacha::ChaCha8Rng;
-use tacl_descriptors::{DescriptorBatch, SegmentRef, describe};
+use tacl_descriptors::{DescriptorBatch, DescriptorConfig, SegmentRef, describe};
 use tacl_terrain::HeightMap;
 use tch::Device;
 
 use crate::Result;
 use crate::models::{
-    CvaeEvaluator, DifficultyModel, FitStats, NoCvaeEvaluator, shift_probabilities,
+    CvaeEvaluator, DifficultyModel, FitStats, ModelConfig, NoCvaeEvaluator, shift_probabilities,
 };
 use crate::records::TaclState;
 use crate::sampler::SegmentScorer;
-use crate::tacl::TaclConfig;
 
 /// A difficulty model with its descriptor geometry and prior correction.
 pub struct Evaluator {
@@ -25,21 +24,16 @@ pub struct Evaluator {
 }
 
 impl Evaluator {
-    /// The untrained model of `cfg` on the CPU: the paper's CVAE when `cvae`,
-    /// otherwise the ablation's direct evaluator.
-    pub fn new(cfg: &TaclConfig, cvae: bool) -> Result<Self> {
-        let d = &cfg.descriptors;
+    /// The untrained model of `model` over descriptors `d` on the CPU: the
+    /// paper's CVAE when `cvae`, otherwise the ablation's direct evaluator.
+    pub fn new(d: &DescriptorConfig, model: &ModelConfig, cvae: bool) -> Result<Self> {
         let model: Box<dyn DifficultyModel> = if cvae {
-            Box::new(CvaeEvaluator::new(
-                d.cells(),
-                cfg.model.clone(),
-                Device::Cpu,
-            )?)
+            Box::new(CvaeEvaluator::new(d.cells(), model.clone(), Device::Cpu)?)
         } else {
             Box::new(NoCvaeEvaluator::new(
                 d.rows,
                 d.cols,
-                cfg.model.clone(),
+                model.clone(),
                 Device::Cpu,
             )?)
         };
@@ -52,12 +46,17 @@ impl Evaluator {
 
     /// The evaluator a checkpoint's `tasks/` folder holds (its state and
     /// weights), or `None` when the run had not fitted one yet.
-    pub fn from_checkpoint(cfg: &TaclConfig, cvae: bool, dir: &Path) -> Result<Option<Self>> {
+    pub fn from_checkpoint(
+        d: &DescriptorConfig,
+        model: &ModelConfig,
+        cvae: bool,
+        dir: &Path,
+    ) -> Result<Option<Self>> {
         let state = TaclState::read(dir)?;
         if !state.fitted {
             return Ok(None);
         }
-        let mut e = Self::new(cfg, cvae)?;
+        let mut e = Self::new(d, model, cvae)?;
         e.load(dir)?;
         e.shift = state.prior_logit_shift;
         Ok(Some(e))

@@ -149,7 +149,7 @@ impl UpdateRecord {
 }
 
 /// The state of the loop that a checkpoint keeps (the model weights go
-/// beside it, see [`crate::tacl::Tacl::save`]).
+/// beside it, see `Tacl::save`).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct TaclState {
     /// The current task set.

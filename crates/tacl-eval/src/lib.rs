@@ -4,12 +4,14 @@
 //! * [`protocol`]: the protocols and their trials;
 //! * [`rollout`]: trials through the vectorised environments;
 //! * [`eval`]: one protocol on one checkpoint, its report;
+//! * [`groups`]: rates per group of trials, how segments ended;
 //! * [`wilson`]: rates with their intervals.
 
 #![warn(missing_docs)]
 
 pub mod error;
 pub mod eval;
+pub mod groups;
 pub mod protocol;
 pub mod rollout;
 pub mod wilson;

@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
-use tacl_eval::{Protocol, ProtocolConfig};
+use tacl_eval::{EvalError, Protocol, ProtocolConfig};
 
 use crate::error::{ExperimentError, Result};
 use tacl_train::{Method, TrainConfig};
@@ -121,10 +121,9 @@ impl ExperimentConfig {
         let text = std::fs::read_to_string(path).map_err(|e| ExperimentError::io(path, e))?;
         let base = tacl_train::config::absolute_dir(path.parent());
         Self::parse(&text, &base).map_err(|e| match e {
-            ExperimentError::Config { field, reason } => ExperimentError::Config {
-                field: format!("{}: {field}", path.display()),
-                reason,
-            },
+            ExperimentError::Eval(EvalError::Config { field, reason }) => {
+                ExperimentError::config(&format!("{}: {field}", path.display()), reason)
+            }
             e => e,
         })
     }

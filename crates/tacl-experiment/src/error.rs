@@ -1,28 +1,14 @@
-//! Errors of an experiment.
+//! Errors of an experiment: those of its parts. A bad setting of the
+//! experiment file is an evaluation configuration error naming the field.
+
+use tacl_eval::EvalError;
 
 /// Why an experiment could not run or report.
 #[derive(Debug, thiserror::Error)]
 pub enum ExperimentError {
-    /// A setting of the experiment file is unknown or out of range; names the
-    /// field and the range.
-    #[error("{field}: {reason}")]
-    Config {
-        /// The field.
-        field: String,
-        /// What is wrong and what would be valid.
-        reason: String,
-    },
-    /// A file could not be read or written.
-    #[error("{path}: {reason}")]
-    Io {
-        /// The file.
-        path: String,
-        /// Why.
-        reason: String,
-    },
-    /// An evaluation failed.
+    /// A setting, a file or an evaluation.
     #[error(transparent)]
-    Eval(#[from] tacl_eval::EvalError),
+    Eval(#[from] EvalError),
     /// Training failed.
     #[error(transparent)]
     Train(#[from] tacl_train::TrainError),
@@ -37,18 +23,12 @@ pub enum ExperimentError {
 impl ExperimentError {
     /// A configuration error on `field`.
     pub fn config(field: &str, reason: impl std::fmt::Display) -> Self {
-        Self::Config {
-            field: field.into(),
-            reason: reason.to_string(),
-        }
+        Self::Eval(EvalError::config(field, reason))
     }
 
     /// An I/O error on `path`.
     pub fn io(path: &std::path::Path, reason: impl std::fmt::Display) -> Self {
-        Self::Io {
-            path: path.display().to_string(),
-            reason: reason.to_string(),
-        }
+        Self::Eval(EvalError::io(path, reason))
     }
 }
 

@@ -6,53 +6,12 @@ use std::path::Path;
 
 use tacl_experiment::ExperimentConfig;
 
+mod common;
+use common::train_table;
+
 /// libtorch's seed and thread count are process-wide: two experiments
 /// training at once in one test process would disturb each other's draws.
 static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
-fn policy() -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../assets/policies/go2-flat-cpu.safetensors")
-        .display()
-        .to_string()
-}
-
-/// The CPU profile's network shape (the committed walking policy's), tiny
-/// loop sizes.
-fn train_table(map: &str) -> String {
-    format!(
-        r#"
-[train.runner]
-init_policy = "{policy}"
-num_envs = 16
-num_threads = 1
-steps_per_env = 48
-progress = false
-[train.env.episode]
-episode_length_s = 8.0
-[train.policy]
-actor_hidden = [256, 128, 64]
-critic_hidden = [256, 128, 64]
-[train.ppo]
-estimator = false
-mini_batches = 2
-learning_epochs = 1
-[train.curriculum]
-update_every_iterations = 2
-min_update_gap_iterations = 1
-min_labels_per_class = 1
-eval_fraction = 0.5
-queue_size = 256
-[train.curriculum.model]
-epochs = 1
-[train.curriculum.sampler]
-chains = 16
-iterations = 3
-{map}
-"#,
-        policy = policy()
-    )
-}
 
 fn figures_of(report: &str) -> Vec<String> {
     report
@@ -153,6 +112,24 @@ margin_m = 1.0"#
         .map(|v| v.parse::<f64>().unwrap())
         .sum();
     assert!((total - 100.0).abs() <= 3.5, "{row}");
+    // Every update of every TACL run in the CSV beside the report, the start
+    // set first, one line per record.
+    let csv = std::fs::read_to_string(out.join("curriculum-updates.csv")).unwrap();
+    assert!(report.contains("](curriculum-updates.csv)"), "{report}");
+    for run in ["tacl-seed1", "tacl-nocvae-seed1"] {
+        let lines: Vec<&str> = csv
+            .lines()
+            .filter(|l| l.starts_with(&format!("{run},")))
+            .collect();
+        let records = std::fs::read_dir(out.join(format!("runs/{run}/curriculum")))
+            .unwrap()
+            .count();
+        assert_eq!(lines.len(), records, "{csv}");
+        assert!(
+            lines[0].starts_with(&format!("{run},0,0,start,true,")),
+            "{csv}"
+        );
+    }
     // How the labelled segments ended: every label counted once, the flat
     // ones a part of them, and the table in the report.
     for run in ["tacl-seed1", "randst-seed1"] {
@@ -176,8 +153,7 @@ margin_m = 1.0"#
             "{report}"
         );
     }
-    // The curriculum's tables: per update, and labels / tasks by height.
-    assert!(report.contains("| tacl-seed1 | "), "{report}");
+    // The curriculum's tables: labels / tasks by height.
     assert!(
         report.contains("| tacl-seed1 labels, iteration 6 |"),
         "{report}"

@@ -4,7 +4,8 @@
 //!
 //! * [`robot`]: the Go2 MJCF and the robot-on-terrain model;
 //! * [`env`]: the vectorised environment [`VecEnv`];
-//! * [`obs`], [`rewards`]: the observation layout and the named reward terms;
+//! * [`obs`] (in `env`), [`rewards`]: the observation layout and its
+//!   assembly, and the named reward terms;
 //! * [`config`]: every setting, TOML, with the reference's defaults;
 //! * [`task`]: where the trajectories come from;
 //! * [`bench`]: the simulator benchmark.
@@ -16,13 +17,12 @@ pub mod config;
 pub mod env;
 pub mod error;
 pub mod math;
-pub mod obs;
 pub mod rewards;
 pub mod robot;
 pub mod task;
 
 pub use config::EnvConfig;
-pub use env::{EpisodeInfo, SegmentEnd, SegmentOutcome, VecEnv};
+pub use env::{EpisodeInfo, SegmentEnd, SegmentOutcome, VecEnv, obs};
 pub use error::{Result, SimError};
 pub use robot::RobotSpec;
 pub use task::{FixedTasks, TaskSource, Trajectory};

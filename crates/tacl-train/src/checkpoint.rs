@@ -27,6 +27,18 @@ pub struct RunnerState {
     pub method: crate::method::Method,
 }
 
+impl RunnerState {
+    /// The counters, for the logs.
+    pub fn progress(&self) -> crate::metrics::Progress {
+        crate::metrics::Progress {
+            iteration: self.iteration,
+            env_steps: self.env_steps,
+            wall_s: self.wall_s,
+            method: self.method,
+        }
+    }
+}
+
 /// The `checkpoints/` folder of a run.
 #[derive(Clone, Debug)]
 pub struct Checkpoints {

@@ -2,7 +2,7 @@
 //! PPO learner (tacl-learn) and a task source in one loop.
 //!
 //! * [`config`]: the TOML configuration of a run, every field documented;
-//! * [`method`]: the methods and the task source each builds;
+//! * [`method`]: the methods; [`sources`]: the task source each builds;
 //! * [`terrain`]: the run's map, layers and samplers;
 //! * [`runner`]: the loop; [`run_dir`]: the run folder; [`seeds`]: the
 //!   derived seeds;
@@ -30,6 +30,7 @@ pub mod policy;
 pub mod run_dir;
 pub mod runner;
 pub mod seeds;
+pub mod sources;
 pub mod tasks;
 pub mod terrain;
 

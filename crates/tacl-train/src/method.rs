@@ -1,13 +1,9 @@
-//! The training methods (`tasks.source`, `tacl train --method`) and the task
-//! source each one builds.
+//! The training methods (`tasks.source`, `tacl train --method`); the task
+//! source each one builds is in the `sources` module.
 
 use serde::{Deserialize, Serialize};
 
-use crate::config::TrainConfig;
-use crate::curriculum::{HclTasks, TaclTasks};
 use crate::error::{Result, TrainError};
-use crate::tasks::{FileTasks, RandomFeasibleTasks, TrainingTasks};
-use crate::terrain::Terrain;
 
 /// Where a run's training trajectories come from.
 #[derive(
@@ -74,41 +70,6 @@ impl Method {
     /// Whether the method's evaluator is the CVAE (false for the ablation).
     pub fn cvae(self) -> bool {
         self == Method::Tacl
-    }
-
-    /// Builds the method's task source for a run.
-    pub fn tasks(
-        self,
-        cfg: &TrainConfig,
-        terrain: &Terrain,
-        run_dir: &std::path::Path,
-    ) -> Result<Box<dyn TrainingTasks>> {
-        Ok(match self {
-            Method::Tacl | Method::TaclNoCvae => Box::new(TaclTasks::new(
-                terrain.tacl(cfg, self.cvae())?,
-                self,
-                run_dir,
-            )),
-            Method::Hcl => {
-                let lanes = terrain.hcl.as_ref().ok_or_else(|| {
-                    TrainError::config(
-                        "tasks.source",
-                        "`hcl` needs map-hcl and its trajectories.json",
-                    )
-                })?;
-                Box::new(HclTasks::new(
-                    lanes,
-                    cfg.runner.num_envs,
-                    cfg.env.episode.episode_length_s as f32,
-                    cfg.seed,
-                )?)
-            }
-            Method::File => Box::new(FileTasks::from_config(cfg, terrain)?),
-            Method::Randst => Box::new(RandomFeasibleTasks::new(
-                terrain.random_feasible(cfg)?,
-                cfg.seed,
-            )),
-        })
     }
 }
 

@@ -10,7 +10,6 @@ use tacl_learn::UpdateStats;
 use tacl_sim::EpisodeInfo;
 use tacl_sim::rewards::TERMS;
 
-use crate::checkpoint::RunnerState;
 use crate::method::Method;
 
 /// What the runner keeps of one finished episode for its logs.
@@ -53,6 +52,19 @@ impl EpisodeStat {
 pub fn mean(v: impl Iterator<Item = f64>) -> Option<f64> {
     let (s, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
     (n > 0).then(|| s / n as f64)
+}
+
+/// Where a run stands after an iteration.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Progress {
+    /// Iterations done.
+    pub iteration: u64,
+    /// Environment steps done.
+    pub env_steps: u64,
+    /// Training wall time, s.
+    pub wall_s: f64,
+    /// The run's method.
+    pub method: Method,
 }
 
 /// One line of `metrics.jsonl`.
@@ -180,9 +192,9 @@ pub struct PerfMetrics {
 }
 
 impl MetricsRecord {
-    /// The record of the iteration that left `state`.
+    /// The record of the iteration that left the run at `state`.
     pub fn new(
-        state: &RunnerState,
+        state: &Progress,
         window: &VecDeque<EpisodeStat>,
         stats: &UpdateStats,
         dagger: Option<f64>,

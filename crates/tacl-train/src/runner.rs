@@ -53,7 +53,7 @@ pub struct TrainOptions {
 /// Trains with the task source of `cfg.tasks.source`.
 pub fn train(cfg: Option<&TrainConfig>, out: &Path, opts: &TrainOptions) -> Result<TrainSummary> {
     train_with(cfg, out, opts, &mut |cfg, terrain, ctx| {
-        cfg.tasks.source.tasks(cfg, terrain, ctx.run_dir)
+        crate::sources::task_source(cfg.tasks.source, cfg, terrain, ctx.run_dir)
     })
 }
 
@@ -206,7 +206,7 @@ pub fn train_with(
         state.env_steps += steps;
         state.wall_s = wall_at_start + call_start.elapsed().as_secs_f64();
         let mut record = MetricsRecord::new(
-            &state,
+            &state.progress(),
             &window,
             &stats,
             dagger,

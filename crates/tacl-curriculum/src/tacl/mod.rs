@@ -61,7 +61,7 @@ impl Tacl {
         seed: u64,
     ) -> Result<Self> {
         cfg.validate()?;
-        let evaluator = Evaluator::new(&cfg, cvae)?;
+        let evaluator = Evaluator::new(&cfg.descriptors, &cfg.model, cvae)?;
         let random = RandomFeasibleSampler::new(energy.clone(), sampler_cfg)
             .map_err(|e| config_err("tasks", e.to_string()))?;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);

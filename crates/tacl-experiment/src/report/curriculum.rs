@@ -154,177 +154,199 @@ fn update_note(u: &UpdateRecord) -> &'static str {
     }
 }
 
+/// What one TACL run adds to the section besides its own figures.
+struct RunPart {
+    /// Mean height range crossed by the task set's segments, per update.
+    height: Series,
+    /// Mean predicted difficulty of the sampled segments, per update.
+    difficulty: Series,
+    /// Its rows of the per-bin table.
+    bins_rows: String,
+    /// Its rows of the frontier table.
+    frontier_rows: String,
+    /// Its lines of `curriculum-updates.csv`.
+    csv: String,
+}
+
+/// A run's sampled task sets (first, middle, last update) and its share of
+/// segments by height range crossed, update by update.
+fn run_part(ctx: &Ctx, md: &mut String, r: &RunSpec) -> Result<Option<RunPart>> {
+    let fig = &ctx.fig;
+    let dir = ctx.layout.run_dir(&r.name);
+    let updates = UpdateRecord::read_all(&dir);
+    if updates.is_empty() {
+        let _ = writeln!(md, "{}: no curriculum update yet.\n", r.name);
+        return Ok(None);
+    }
+    let terrain = tacl_train::terrain::load_terrain(&r.config)?;
+    let frontier = frontier_rows(&r.name, &dir, &terrain.map);
+    let mut row = String::new();
+    for i in spread(&(0..updates.len()).collect::<Vec<_>>(), 3) {
+        let u = &updates[i];
+        let it = u.log.iteration;
+        let name = format!("sampled-{}-iteration{it:06}.png", r.name);
+        draw_sampled(&terrain.map, u, &fig.join(&name))?;
+        let _ = write!(row, "![{} at iteration {it}](figures/{name}) ", r.name);
+    }
+    let _ = writeln!(md, "{}: {row}\n", r.name);
+    let (mut hp, mut dp, mut notes, mut csv) = (Vec::new(), Vec::new(), Vec::new(), String::new());
+    // Per bin of the height range crossed: the share of the task set's
+    // segments, update by update.
+    let nb = CROSSED_BINS_M.len() - 1;
+    let mut shares: Vec<Vec<(f64, f64)>> = vec![Vec::new(); nb];
+    for u in &updates {
+        let it = u.log.iteration as f64;
+        notes.push(update_note(u));
+        let segs: Vec<f32> = u
+            .trajectories
+            .iter()
+            .flat_map(|t| {
+                t.waypoints_m
+                    .windows(2)
+                    .map(|w| terrain.map.range_along_m(w[0], w[1]))
+            })
+            .collect();
+        let mean_h = segs.iter().map(|&h| f64::from(h)).sum::<f64>() / segs.len().max(1) as f64;
+        hp.push((it, mean_h));
+        let mut count = vec![0usize; nb];
+        for &h in &segs {
+            count[crossed_bin(h)] += 1;
+        }
+        for (k, c) in count.iter().enumerate() {
+            shares[k].push((it, *c as f64 / segs.len().max(1) as f64));
+        }
+        let d = u.refit().map(|f| f.mean_predicted_difficulty);
+        if let Some(d) = d {
+            dp.push((it, d));
+        }
+        let _ = writeln!(
+            csv,
+            "{},{},{},{},{},{mean_h:.4},{}",
+            r.name,
+            u.log.update,
+            u.log.iteration,
+            update_note(u).trim().trim_matches(['(', ')']),
+            u.log.adopted,
+            d.map_or(String::new(), |d| format!("{d:.4}"))
+        );
+    }
+    let name = format!("curriculum-bins-{}.png", r.name);
+    chart(
+        &fig.join(&name),
+        &format!("{}: task-set segments by height range crossed", r.name),
+        "iteration",
+        "share of the task set's segments",
+        crossed_bin_labels()
+            .iter()
+            .zip(&shares)
+            .map(|(l, pts)| Series {
+                label: l.clone(),
+                points: pts.clone(),
+            })
+            .collect(),
+        true,
+    )?;
+    let _ = writeln!(md, "![{} task set by height](figures/{name})\n", r.name);
+    Ok(Some(RunPart {
+        height: Series {
+            label: r.name.clone(),
+            points: hp,
+        },
+        difficulty: Series {
+            label: r.name.clone(),
+            points: dp,
+        },
+        bins_rows: bins_rows(&r.name, &shares, &notes),
+        frontier_rows: frontier,
+        csv,
+    }))
+}
+
+/// The file beside the report with every update of every TACL run.
+pub(crate) const UPDATES_CSV: &str = "curriculum-updates.csv";
+
 /// Writes the section, when the experiment has TACL runs.
 pub(crate) fn section(ctx: &Ctx, md: &mut String) -> Result<()> {
-    let (layout, runs, fig) = (ctx.layout, ctx.runs, &ctx.fig);
-    // The curriculum: sampled task sets over the map and where they go.
-    let tacl_runs: Vec<&RunSpec> = runs.iter().filter(|r| r.method.is_tacl()).collect();
-    if !tacl_runs.is_empty() {
-        let _ = writeln!(md, "## What the curriculum sampled\n");
-        let notes: Vec<&str> = tacl_runs
-            .iter()
-            .flat_map(|r| UpdateRecord::read_all(&layout.run_dir(&r.name)))
-            .map(|u| update_note(&u))
-            .collect();
-        let _ = writeln!(
-            md,
-            "Sampled task sets over the height map, each segment coloured by the evaluator's predicted \
-             failure probability (blue 0, red 1), at the first, middle and last curriculum update{}; \
-             and the mean height range the sampled segments cross, update by update.{}\n",
-            if notes.contains(&" (start)") {
-                " (the start set, drawn before any evaluator exists, in white)"
-            } else {
-                ""
-            },
-            if notes.contains(&" (kept)") {
-                " \"(kept)\" marks an update whose evaluator scored below `min_adopt_accuracy` on \
-                 held-out labels, so that the task set stayed."
-            } else {
-                ""
-            }
-        );
-        let mut height_series = Vec::new();
-        let mut table = String::new();
-        let mut frontier = String::new();
-        let mut bins_table = String::new();
-        let mut diff_series = Vec::new();
-        for r in &tacl_runs {
-            let dir = layout.run_dir(&r.name);
-            let updates = UpdateRecord::read_all(&dir);
-            if updates.is_empty() {
-                let _ = writeln!(md, "{}: no curriculum update yet.\n", r.name);
-                continue;
-            }
-            let terrain = tacl_train::terrain::load_terrain(&r.config)?;
-            frontier.push_str(&frontier_rows(&r.name, &dir, &terrain.map));
-            let idx: Vec<usize> = spread(&(0..updates.len()).collect::<Vec<_>>(), 3);
-            let mut row = String::new();
-            for i in idx {
-                let u = &updates[i];
-                let it = u.log.iteration;
-                let name = format!("sampled-{}-iteration{it:06}.png", r.name);
-                draw_sampled(&terrain.map, u, &fig.join(&name))?;
-                let _ = write!(row, "![{} at iteration {it}](figures/{name}) ", r.name);
-            }
-            let _ = writeln!(md, "{}: {row}\n", r.name);
-            let mut hp = Vec::new();
-            let mut dp = Vec::new();
-            // Per bin of the height range crossed: the share of the task
-            // set's segments, update by update.
-            let nb = CROSSED_BINS_M.len() - 1;
-            let mut shares: Vec<Vec<(f64, f64)>> = vec![Vec::new(); nb];
-            let mut notes = Vec::new();
-            let _ = write!(table, "| {} |", r.name);
-            for u in &updates {
-                let it = u.log.iteration as f64;
-                notes.push(update_note(u));
-                let segs: Vec<f32> = u
-                    .trajectories
-                    .iter()
-                    .flat_map(|t| {
-                        t.waypoints_m
-                            .windows(2)
-                            .map(|w| terrain.map.range_along_m(w[0], w[1]))
-                    })
-                    .collect();
-                let mean_h =
-                    segs.iter().map(|&h| f64::from(h)).sum::<f64>() / segs.len().max(1) as f64;
-                hp.push((it, mean_h));
-                let mut count = vec![0usize; nb];
-                for &h in &segs {
-                    count[crossed_bin(h)] += 1;
-                }
-                for (k, c) in count.iter().enumerate() {
-                    shares[k].push((it, *c as f64 / segs.len().max(1) as f64));
-                }
-                let note = update_note(u);
-                match u.refit().map(|f| f.mean_predicted_difficulty) {
-                    Some(d) => {
-                        let _ = write!(table, " {it:.0}{note}: {mean_h:.3} m, d {d:.2} |");
-                        dp.push((it, d));
-                    }
-                    None => {
-                        let _ = write!(table, " {it:.0}{note}: {mean_h:.3} m |");
-                    }
-                }
-            }
-            let _ = writeln!(table);
-            let labels = crossed_bin_labels();
-            let name = format!("curriculum-bins-{}.png", r.name);
-            chart(
-                &fig.join(&name),
-                &format!("{}: task-set segments by height range crossed", r.name),
-                "iteration",
-                "share of the task set's segments",
-                labels
-                    .iter()
-                    .zip(&shares)
-                    .map(|(l, pts)| Series {
-                        label: l.clone(),
-                        points: pts.clone(),
-                    })
-                    .collect(),
-                true,
-            )?;
-            let _ = writeln!(md, "![{} task set by height](figures/{name})\n", r.name);
-            let _ = writeln!(bins_table, "{}", bins_rows(&r.name, &shares, &notes));
-            height_series.push(Series {
-                label: r.name.clone(),
-                points: hp,
-            });
-            diff_series.push(Series {
-                label: r.name.clone(),
-                points: dp,
-            });
-        }
-        if !height_series.is_empty() {
-            chart(
-                &fig.join("curriculum-height.png"),
-                "height range crossed by the sampled segments",
-                "iteration",
-                "mean height range (m)",
-                height_series,
-                false,
-            )?;
-            chart(
-                &fig.join("curriculum-difficulty.png"),
-                "predicted difficulty of the sampled segments",
-                "iteration",
-                "mean predicted failure probability",
-                diff_series,
-                true,
-            )?;
-            let _ = writeln!(
-                md,
-                "![height](figures/curriculum-height.png)\n\n![difficulty](figures/curriculum-difficulty.png)\n"
-            );
-            if !frontier.is_empty() {
-                let _ = writeln!(md, "{}", frontier_table(&frontier));
-            }
-            let _ = writeln!(
-                md,
-                "The task set's segments by the height range they cross, at up to eight updates \
-                 of each run (share of the set's segments):\n\n| run, update at iteration |{}\n|---|{}\n{bins_table}",
-                crossed_bin_labels()
-                    .iter()
-                    .map(|l| format!(" {l} |"))
-                    .collect::<String>(),
-                "---|".repeat(CROSSED_BINS_M.len() - 1)
-            );
-            let cols = table
-                .lines()
-                .map(|l| l.matches('|').count().saturating_sub(2))
-                .max()
-                .unwrap_or(0);
-            let _ = writeln!(
-                md,
-                "Per update (iteration: mean height range crossed, mean predicted difficulty d):\n\n| run |{}\n|---|{}\n{table}",
-                (1..=cols)
-                    .map(|i| format!(" update {i} |"))
-                    .collect::<String>(),
-                "---|".repeat(cols)
-            );
-        }
+    let tacl_runs: Vec<&RunSpec> = ctx.runs.iter().filter(|r| r.method.is_tacl()).collect();
+    if tacl_runs.is_empty() {
+        return Ok(());
     }
+    let fig = &ctx.fig;
+    let _ = writeln!(md, "## What the curriculum sampled\n");
+    let notes: Vec<&str> = tacl_runs
+        .iter()
+        .flat_map(|r| UpdateRecord::read_all(&ctx.layout.run_dir(&r.name)))
+        .map(|u| update_note(&u))
+        .collect();
+    let _ = writeln!(
+        md,
+        "Sampled task sets over the height map, each segment coloured by the evaluator's predicted \
+         failure probability (blue 0, red 1), at the first, middle and last curriculum update{}; \
+         and the mean height range the sampled segments cross, update by update.{}\n",
+        if notes.contains(&" (start)") {
+            " (the start set, drawn before any evaluator exists, in white)"
+        } else {
+            ""
+        },
+        if notes.contains(&" (kept)") {
+            " \"(kept)\" marks an update whose evaluator scored below `min_adopt_accuracy` on \
+             held-out labels, so that the task set stayed."
+        } else {
+            ""
+        }
+    );
+    let mut parts = Vec::new();
+    for r in &tacl_runs {
+        parts.extend(run_part(ctx, md, r)?);
+    }
+    if parts.is_empty() {
+        return Ok(());
+    }
+    chart(
+        &fig.join("curriculum-height.png"),
+        "height range crossed by the sampled segments",
+        "iteration",
+        "mean height range (m)",
+        parts.iter().map(|p| p.height.clone()).collect(),
+        false,
+    )?;
+    chart(
+        &fig.join("curriculum-difficulty.png"),
+        "predicted difficulty of the sampled segments",
+        "iteration",
+        "mean predicted failure probability",
+        parts.iter().map(|p| p.difficulty.clone()).collect(),
+        true,
+    )?;
+    let _ = writeln!(
+        md,
+        "![height](figures/curriculum-height.png)\n\n![difficulty](figures/curriculum-difficulty.png)\n"
+    );
+    let frontier: String = parts.iter().map(|p| p.frontier_rows.as_str()).collect();
+    if !frontier.is_empty() {
+        let _ = writeln!(md, "{}", frontier_table(&frontier));
+    }
+    let bins_table: String = parts.iter().map(|p| format!("{}\n", p.bins_rows)).collect();
+    let _ = writeln!(
+        md,
+        "The task set's segments by the height range they cross, at up to eight updates \
+         of each run (share of the set's segments):\n\n| run, update at iteration |{}\n|---|{}\n{bins_table}",
+        crossed_bin_labels()
+            .iter()
+            .map(|l| format!(" {l} |"))
+            .collect::<String>(),
+        "---|".repeat(CROSSED_BINS_M.len() - 1)
+    );
+    let csv: String = std::iter::once(
+        "run,update,iteration,note,adopted,mean_crossed_m,mean_predicted_difficulty\n".to_string(),
+    )
+    .chain(parts.iter().map(|p| p.csv.clone()))
+    .collect();
+    tacl_terrain::io::write_bytes_atomic(&ctx.layout.root.join(UPDATES_CSV), csv.as_bytes())?;
+    let _ = writeln!(
+        md,
+        "Every update of every run (iteration, the mean height range its task set's segments \
+         cross, their mean predicted difficulty): [{UPDATES_CSV}]({UPDATES_CSV}).\n"
+    );
     Ok(())
 }

@@ -2,11 +2,22 @@
 //! configuration, the model layout, the terrain, the reward scales and the
 //! step's schedule (pushes, heading refresh, action delay).
 
+use std::sync::Arc;
+
 use tacl_terrain::{HeightMap, Mask};
 
 use crate::config::EnvConfig;
 use crate::rewards::{self, NUM_TERMS};
 use crate::robot::{BucketParams, Layout, TerrainModel};
+
+/// What the environments share and no step changes: the configuration, the
+/// terrain, its edge mask and the compiled model(s).
+pub(crate) struct Scene {
+    pub(crate) cfg: EnvConfig,
+    pub(crate) map: Arc<HeightMap>,
+    pub(crate) edge: Mask,
+    pub(crate) model: TerrainModel,
+}
 
 /// Read-only context of a step, shared by all threads.
 pub(crate) struct Shared<'a> {
@@ -27,14 +38,8 @@ pub(crate) struct Shared<'a> {
 }
 
 /// The read-only context of a step at `global_step` (no control recording).
-pub(crate) fn shared<'a>(
-    cfg: &'a EnvConfig,
-    model: &'a TerrainModel,
-    map: &'a HeightMap,
-    edge: &'a Mask,
-    global_step: u64,
-    delay: usize,
-) -> Shared<'a> {
+pub(crate) fn shared(scene: &Scene, global_step: u64, delay: usize) -> Shared<'_> {
+    let (cfg, model, map, edge) = (&scene.cfg, &scene.model, &*scene.map, &scene.edge);
     let dt_s = cfg.policy_dt_s();
     let rd = &cfg.randomization;
     let push_every = (rd.push_interval_s / dt_s).ceil().max(1.0) as u64;

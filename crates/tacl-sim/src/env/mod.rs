@@ -14,12 +14,13 @@ use mujoco_rs::prelude::{MjData, MjModel};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
-use tacl_terrain::{HeightMap, Mask};
+use tacl_terrain::HeightMap;
 
 mod contacts;
 pub(crate) mod context;
 mod control;
 mod goals;
+pub mod obs;
 pub(crate) mod state;
 mod step;
 mod terminations;
@@ -27,20 +28,17 @@ mod terminations;
 pub use goals::{SegmentEnd, SegmentOutcome};
 pub use step::EpisodeInfo;
 
+use super::obs::N_OBS;
 use crate::config::EnvConfig;
 use crate::error::{Result, SimError};
-use crate::obs::N_OBS;
 use crate::robot::{NUM_JOINTS, RobotSpec, TerrainModel};
 use crate::task::TaskSource;
-use context::{Shared, env_seed, shared};
+use context::{Scene, Shared, env_seed, shared};
 use state::EnvState;
 
 /// N environments on one terrain.
 pub struct VecEnv {
-    cfg: EnvConfig,
-    map: Arc<HeightMap>,
-    edge: Mask,
-    model: TerrainModel,
+    scene: Scene,
     envs: Vec<EnvState>,
     obs: Vec<f32>,
     rewards: Vec<f32>,
@@ -99,10 +97,12 @@ impl VecEnv {
         let pool = worker_pool(num_threads)?;
         let action_delay = cfg.control.action_delay_steps;
         Ok(Self {
-            cfg,
-            map,
-            edge,
-            model,
+            scene: Scene {
+                cfg,
+                map,
+                edge,
+                model,
+            },
             envs,
             obs: vec![0.0; num_envs * N_OBS],
             rewards: vec![0.0; num_envs],
@@ -124,17 +124,17 @@ impl VecEnv {
 
     /// The configuration in force.
     pub fn config(&self) -> &EnvConfig {
-        &self.cfg
+        &self.scene.cfg
     }
 
     /// The terrain.
     pub fn map(&self) -> &HeightMap {
-        &self.map
+        &self.scene.map
     }
 
     /// The compiled model(s) and their indices.
     pub fn terrain_model(&self) -> &TerrainModel {
-        &self.model
+        &self.scene.model
     }
 
     /// Observations, `num_envs x 753`, row-major.
@@ -175,7 +175,7 @@ impl VecEnv {
 
     /// Base position and orientation quaternion (w, x, y, z) of environment `i`.
     pub fn base_pose(&self, i: usize) -> ([f64; 3], [f64; 4]) {
-        let r = self.model.layout.root_qpos;
+        let r = self.scene.model.layout.root_qpos;
         let q = self.envs[i].data.qpos();
         (
             [q[r], q[r + 1], q[r + 2]],
@@ -194,7 +194,10 @@ impl VecEnv {
         lin_vel: [f64; 3],
         ang_vel: [f64; 3],
     ) {
-        let (r, d) = (self.model.layout.root_qpos, self.model.layout.root_dof);
+        let (r, d) = (
+            self.scene.model.layout.root_qpos,
+            self.scene.model.layout.root_dof,
+        );
         let data = &mut self.envs[i].data;
         data.qpos_mut()[r..r + 3].copy_from_slice(&pos);
         data.qpos_mut()[r + 3..r + 7].copy_from_slice(&quat);
@@ -233,14 +236,7 @@ impl VecEnv {
         let sh = Shared {
             refresh_now: true,
             record: false,
-            ..shared(
-                &self.cfg,
-                &self.model,
-                &self.map,
-                &self.edge,
-                self.global_step,
-                self.action_delay,
-            )
+            ..shared(&self.scene, self.global_step, self.action_delay)
         };
         for (e, o) in self.envs.iter_mut().zip(self.obs.chunks_mut(N_OBS)) {
             e.observe(&sh, o, false);
@@ -283,14 +279,7 @@ impl VecEnv {
         self.global_step += 1;
         let sh = Shared {
             record: self.record_controls,
-            ..shared(
-                &self.cfg,
-                &self.model,
-                &self.map,
-                &self.edge,
-                self.global_step,
-                self.action_delay,
-            )
+            ..shared(&self.scene, self.global_step, self.action_delay)
         };
         // Phase 1, parallel: physics, goals, terminations, rewards, labels, and
         // the observation of every environment that goes on.
@@ -329,7 +318,7 @@ impl VecEnv {
             if e.done {
                 tasks.next_task(i, &mut e.task)?;
                 e.task
-                    .check_on(&self.map)
+                    .check_on(&self.scene.map)
                     .map_err(|reason| SimError::Task {
                         id: e.task.id,
                         env: i,
@@ -342,14 +331,7 @@ impl VecEnv {
 
     fn reset_and_observe(&mut self) {
         const PARALLEL_RESETS: usize = 16;
-        let sh = shared(
-            &self.cfg,
-            &self.model,
-            &self.map,
-            &self.edge,
-            self.global_step,
-            self.action_delay,
-        );
+        let sh = shared(&self.scene, self.global_step, self.action_delay);
         // Resets are few per step: a parallel dispatch costs more than doing
         // them here, unless many environments restart at once.
         let done = self.envs.iter().filter(|e| e.done).count();

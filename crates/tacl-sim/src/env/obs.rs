@@ -9,8 +9,8 @@
 //! | 194..223 | 29 | privileged latent: added mass, COM offset xyz, friction, Kp and Kd strength - 1 |
 //! | 223..753 | 530 | history: 10 proprio frames, oldest first, delta yaws zeroed |
 
-use crate::env::context::Shared;
-use crate::env::state::EnvState;
+use super::context::Shared;
+use super::state::EnvState;
 use crate::math::{quat_to_mat, rpy, world_to_body};
 use crate::robot::NUM_JOINTS;
 

@@ -1,0 +1,49 @@
+//! What the experiment tests share: the CPU profile's network shape and the
+//! committed walking policy, tiny loop sizes.
+
+use std::path::Path;
+
+/// The committed flat-ground walking policy.
+pub fn policy() -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../assets/policies/go2-flat-cpu.safetensors")
+        .display()
+        .to_string()
+}
+
+/// The CPU profile's network shape (the committed walking policy's), tiny
+/// loop sizes.
+pub fn train_table(map: &str) -> String {
+    format!(
+        r#"
+[train.runner]
+init_policy = "{policy}"
+num_envs = 16
+num_threads = 1
+steps_per_env = 48
+progress = false
+[train.env.episode]
+episode_length_s = 8.0
+[train.policy]
+actor_hidden = [256, 128, 64]
+critic_hidden = [256, 128, 64]
+[train.ppo]
+estimator = false
+mini_batches = 2
+learning_epochs = 1
+[train.curriculum]
+update_every_iterations = 2
+min_update_gap_iterations = 1
+min_labels_per_class = 1
+eval_fraction = 0.5
+queue_size = 256
+[train.curriculum.model]
+epochs = 1
+[train.curriculum.sampler]
+chains = 16
+iterations = 3
+{map}
+"#,
+        policy = policy()
+    )
+}
