@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Runs the same seeded commands with two `tacl` binaries and compares what
 # they write: maps, a short training run of every method (with curriculum
-# updates), every evaluation protocol, the curriculum benchmark's quality
-# figures, the ONNX export and a tiny experiment's report. Timings (wall
+# updates) and its resume, every evaluation protocol, the learning curve, the
+# curriculum benchmark's quality figures, descriptors, the ONNX export and a
+# tiny experiment's report. Timings (wall
 # time, rates, seconds) are left out of the comparison; everything else must
 # be equal. A refactoring that changes no behaviour passes.
 #
@@ -58,6 +59,9 @@ run_all() {
     done
     "$bin" export --run runs/tacl --onnx export/tacl.onnx > export.txt
     "$bin" export --run runs/hcl --checkpoint 3 --onnx export/hcl-3.onnx > export-hcl.txt
+    # Learning curves against steps (those against wall time differ by nature).
+    "$bin" plot --run runs/tacl --out plots > /dev/null
+    rm plots/learning-curve-wall.png plots/episode-length.png
     "$bin" bench curriculum --json bench/curriculum.json --figures bench/figures > /dev/null 2>&1
     "$bin" descriptors --map maps/map-a --trajectories "$cfg/trajectories.json" --out descriptors > descriptors.txt
     # A tiny experiment: two methods, three protocols, its report.

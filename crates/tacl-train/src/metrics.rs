@@ -67,8 +67,10 @@ pub struct Progress {
     pub method: Method,
 }
 
-/// One line of `metrics.jsonl`.
+/// One line of `metrics.jsonl`. Read back leniently (a part missing from a
+/// line of an older run reads as its default).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct MetricsRecord {
     /// Iterations done.
     pub iteration: u64,

@@ -4,6 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use tacl_plot::{LineChart, Series, line_chart};
+use tacl_train::metrics::MetricsRecord;
 
 /// Arguments of `tacl plot`.
 #[derive(clap::Args, Debug)]
@@ -16,21 +17,20 @@ pub struct PlotArgs {
     pub out: Option<PathBuf>,
 }
 
-fn get(v: &serde_json::Value, path: &str) -> Option<f64> {
-    path.split('/').try_fold(v, |v, k| v.get(k))?.as_f64()
-}
+/// A value of a metrics line.
+type Pick = fn(&MetricsRecord) -> Option<f64>;
 
 /// Runs `tacl plot`.
 pub fn run(a: &PlotArgs) -> Result<()> {
     let path = a.run.join("metrics.jsonl");
     let text = std::fs::read_to_string(&path)
         .with_context(|| format!("{}: cannot read", path.display()))?;
-    let recs: Vec<serde_json::Value> = text
+    let recs: Vec<MetricsRecord> = text
         .lines()
         .enumerate()
         .map(|(i, l)| {
             serde_json::from_str(l)
-                .with_context(|| format!("{}: line {}: not JSON", path.display(), i + 1))
+                .with_context(|| format!("{}: line {}: not a metrics line", path.display(), i + 1))
         })
         .collect::<Result<_>>()?;
     anyhow::ensure!(
@@ -40,27 +40,24 @@ pub fn run(a: &PlotArgs) -> Result<()> {
     );
     let out = a.out.clone().unwrap_or_else(|| a.run.clone());
     std::fs::create_dir_all(&out)?;
-    let series = |x: &str, y: &str, label: &str, scale: f64| Series {
+    let series = |x: Pick, y: Pick, label: &str, scale: f64| Series {
         label: label.into(),
         points: recs
             .iter()
-            .filter_map(|r| {
-                Some((
-                    get(r, x)? / if x == "wall_s" { 60.0 } else { 1e6 },
-                    get(r, y)? * scale,
-                ))
-            })
+            .filter_map(|r| Some((x(r)?, y(r)? * scale)))
             .collect(),
     };
+    let wall_min: Pick = |r| Some(r.wall_s / 60.0);
+    let steps_m: Pick = |r| Some(r.env_steps as f64 / 1e6);
     let mut written = Vec::new();
     for (x, x_label, file) in [
         (
-            "wall_s",
+            wall_min,
             "training wall time (min)",
             "learning-curve-wall.png",
         ),
         (
-            "env_steps",
+            steps_m,
             "environment steps (millions)",
             "learning-curve-steps.png",
         ),
@@ -77,12 +74,22 @@ pub fn run(a: &PlotArgs) -> Result<()> {
             series: vec![
                 series(
                     x,
-                    "episode/waypoint_completion",
+                    |r| r.episode.waypoint_completion,
                     "waypoint completion",
                     100.0,
                 ),
-                series(x, "episode/trajectory_success", "trajectory success", 100.0),
-                series(x, "episode/fall_rate", "episodes ended by a fall", 100.0),
+                series(
+                    x,
+                    |r| r.episode.trajectory_success,
+                    "trajectory success",
+                    100.0,
+                ),
+                series(
+                    x,
+                    |r| r.episode.fall_rate,
+                    "episodes ended by a fall",
+                    100.0,
+                ),
             ],
         };
         let p = out.join(file);
@@ -97,7 +104,12 @@ pub fn run(a: &PlotArgs) -> Result<()> {
             y_label: "s".into(),
             y_range: None,
             h_lines: vec![],
-            series: vec![series("wall_s", "episode/length_s", "episode length", 1.0)],
+            series: vec![series(
+                wall_min,
+                |r| r.episode.length_s,
+                "episode length",
+                1.0,
+            )],
         },
         &p,
         1000,
