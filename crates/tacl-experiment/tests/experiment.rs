@@ -7,7 +7,7 @@ use std::path::Path;
 use tacl_experiment::ExperimentConfig;
 
 mod common;
-use common::train_table;
+use common::{TINY_MAP_A, train_table};
 
 /// libtorch's seed and thread count are process-wide: two experiments
 /// training at once in one test process would disturb each other's draws.
@@ -41,16 +41,7 @@ approach_directions = 4
 approach_trials = 1
 random_trials = 8
 {}"#,
-        train_table(
-            r#"[train.map]
-preset = "map-a"
-[train.map.map_a]
-length_m = 10.0
-width_m = 8.0
-obstacles = 4
-bands = 2
-margin_m = 1.0"#
-        )
+        train_table(TINY_MAP_A)
     );
     let cfg = ExperimentConfig::parse(&text, dir.path()).unwrap();
     let out = dir.path().join("exp");

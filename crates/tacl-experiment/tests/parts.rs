@@ -7,7 +7,7 @@ use tacl_experiment::{ExperimentConfig, RunOptions};
 use tacl_train::Method;
 
 mod common;
-use common::train_table;
+use common::{TINY_MAP_A, train_table};
 
 #[test]
 fn one_method_then_a_snapshot_then_the_rest_and_evaluations_alone() {
@@ -23,16 +23,7 @@ eval_envs = 16
 [protocol]
 climb_trials_per_platform = 1
 {}"#,
-        train_table(
-            r#"[train.map]
-preset = "map-a"
-[train.map.map_a]
-length_m = 10.0
-width_m = 8.0
-obstacles = 4
-bands = 2
-margin_m = 1.0"#
-        )
+        train_table(TINY_MAP_A)
     );
     let cfg = ExperimentConfig::parse(&text, dir.path()).unwrap();
     let out = dir.path().join("exp");

@@ -47,3 +47,13 @@ iterations = 3
         policy = policy()
     )
 }
+
+/// A small map-a: 10 x 8 m, four obstacles.
+pub const TINY_MAP_A: &str = r#"[train.map]
+preset = "map-a"
+[train.map.map_a]
+length_m = 10.0
+width_m = 8.0
+obstacles = 4
+bands = 2
+margin_m = 1.0"#;
