@@ -72,7 +72,17 @@ pub fn run(a: &ExperimentArgs) -> Result<()> {
         methods: a
             .methods
             .as_ref()
-            .map(|m| m.iter().map(|n| Method::parse(n)).collect())
+            .map(|m| {
+                m.iter()
+                    .map(|n| {
+                        Method::parse(n).map_err(|_| {
+                            anyhow::anyhow!(
+                                "--methods: `{n}` is not a method (randst, file, tacl, tacl-nocvae, hcl)"
+                            )
+                        })
+                    })
+                    .collect::<Result<Vec<_>>>()
+            })
             .transpose()?,
         seeds: a.seeds.clone(),
         eval_only: a.eval_only,
