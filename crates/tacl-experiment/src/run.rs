@@ -70,10 +70,12 @@ impl RunOptions {
                 format!("{s} is not one of the experiment's seeds {:?}", cfg.seeds),
             ));
         }
-        if self.eval_threads == Some(0) {
+        if let Some(t) = self.eval_threads
+            && !(1..=1024).contains(&t)
+        {
             return Err(ExperimentError::config(
                 "--eval-threads",
-                "0 is outside the range [1, 1024]",
+                format!("{t} is outside the range [1, 1024]"),
             ));
         }
         Ok(())

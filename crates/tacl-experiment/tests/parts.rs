@@ -55,6 +55,15 @@ climb_trials_per_platform = 1
     };
     let e = tacl_experiment::run_with(&cfg, &out, &bad).unwrap_err();
     assert!(e.to_string().contains("--seeds"), "{e}");
+    let bad = RunOptions {
+        eval_threads: Some(2000),
+        ..Default::default()
+    };
+    let e = tacl_experiment::run_with(&cfg, &out, &bad).unwrap_err();
+    assert!(
+        e.to_string().contains("--eval-threads") && e.to_string().contains("[1, 1024]"),
+        "{e}"
+    );
 
     // The snapshot keeps the newest checkpoint, its evaluations and the
     // configuration; not the TensorBoard files, not the evaluated checkpoint.
