@@ -7,7 +7,8 @@ use tch::nn::{self, Module, OptimizerConfig};
 use tch::{Device, Kind, Tensor};
 
 use super::{
-    DifficultyModel, FitStats, ModelConfig, PREDICT_CHUNK, inputs, load_vs, minibatches, save_vs,
+    DifficultyModel, FitStats, ModelConfig, PREDICT_CHUNK, elu_head, inputs, load_vs, minibatches,
+    save_vs,
 };
 use crate::Result;
 use crate::cpu_forward::{CpuForward, Linear};
@@ -61,20 +62,7 @@ impl CvaeEvaluator {
                 2 * c,
                 Default::default(),
             ));
-        let eval = nn::seq()
-            .add(nn::linear(
-                &root / "evaluator" / "0",
-                z,
-                cfg.evaluator_hidden,
-                Default::default(),
-            ))
-            .add_fn(|x| x.elu())
-            .add(nn::linear(
-                &root / "evaluator" / "1",
-                cfg.evaluator_hidden,
-                1,
-                Default::default(),
-            ));
+        let eval = elu_head(&root / "evaluator", z, cfg.evaluator_hidden);
         let mut m = Self {
             vs,
             enc,

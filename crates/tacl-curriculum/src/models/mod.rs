@@ -181,6 +181,15 @@ pub(crate) fn save_vs(vs: &nn::VarStore, path: &std::path::Path) -> Result<()> {
     })
 }
 
+/// The evaluators' head: `n_in -> hidden` (ELU) `-> 1` logit, its layers
+/// named `p/0` and `p/1`.
+pub(crate) fn elu_head(p: nn::Path, n_in: i64, hidden: i64) -> nn::Sequential {
+    nn::seq()
+        .add(nn::linear(&p / "0", n_in, hidden, Default::default()))
+        .add_fn(|x| x.elu())
+        .add(nn::linear(&p / "1", hidden, 1, Default::default()))
+}
+
 /// Minibatch index tensors over `n` samples, `epochs` passes.
 pub(crate) fn minibatches(
     n: usize,

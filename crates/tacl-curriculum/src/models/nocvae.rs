@@ -7,7 +7,7 @@ use tacl_descriptors::DescriptorBatch;
 use tch::nn::{self, Module, OptimizerConfig};
 use tch::{Device, Tensor};
 
-use super::{DifficultyModel, FitStats, ModelConfig, PREDICT_CHUNK, load_vs, save_vs};
+use super::{DifficultyModel, FitStats, ModelConfig, PREDICT_CHUNK, elu_head, load_vs, save_vs};
 use crate::Result;
 
 /// The ablation: separate CNNs on the previous and the current (height,
@@ -47,20 +47,7 @@ impl NoCvaeEvaluator {
         let root = vs.root();
         let (r, c) = (rows as i64, cols as i64);
         let flat = 8 * ((r + 1) / 2) * ((c + 1) / 2);
-        let head = nn::seq()
-            .add(nn::linear(
-                &root / "head" / "0",
-                2 * flat + 2,
-                cfg.evaluator_hidden,
-                Default::default(),
-            ))
-            .add_fn(|x| x.elu())
-            .add(nn::linear(
-                &root / "head" / "1",
-                cfg.evaluator_hidden,
-                1,
-                Default::default(),
-            ));
+        let head = elu_head(&root / "head", 2 * flat + 2, cfg.evaluator_hidden);
         Ok(Self {
             prev: cnn(&root / "prev"),
             curr: cnn(&root / "curr"),
