@@ -64,7 +64,7 @@ def update(ac, opt, lr, batch, epochs=5, minibatches=4, clip=0.2, desired_kl=0.0
     obs, actions, old_lp, old_v, returns, adv, old_mu, old_sigma = batch
     adv = (adv - adv.mean()) / (adv.std() + 1e-8)
     n = obs.shape[0]
-    perm = torch.randperm(n)
+    perm = torch.randperm(n, device=batch[0].device)
     mb = n // minibatches
     for _ in range(epochs):
         for m in range(minibatches):
@@ -105,20 +105,22 @@ def main():
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--device", default="cpu", help="cpu or cuda[:N] (the full torch wheel)")
     a = ap.parse_args()
+    dev = torch.device(a.device)
     torch.set_num_threads(a.threads)
     torch.manual_seed(a.seed)
-    ac = ActorCritic()
+    ac = ActorCritic().to(dev)
     opt = torch.optim.Adam(ac.parameters(), lr=2e-4)
     n = a.envs * a.steps
-    obs = torch.rand(n, N_OBS) * 2 - 1
+    obs = torch.rand(n, N_OBS, device=dev) * 2 - 1
     with torch.no_grad():
         mean = ac.mean(obs)
         sigma = ac.std.expand_as(mean).clone()
         actions = mean + sigma * torch.randn_like(mean)
         lp = ac.log_prob(mean, actions)
         v = ac.value(obs)
-    returns = v + torch.rand(n) * 0.1
+    returns = v + torch.rand(n, device=dev) * 0.1
     adv = returns - v
     batch = (obs, actions, lp, v, returns, adv, mean, sigma)
     lr = update(ac, opt, 2e-4, batch)
@@ -126,9 +128,11 @@ def main():
     for _ in range(max(1, a.repeats)):
         t = time.perf_counter()
         lr = update(ac, opt, lr, batch)
+        if dev.type == "cuda":
+            torch.cuda.synchronize(dev)
         times.append(time.perf_counter() - t)
     s = sorted(times)[len(times) // 2]
-    print(json.dumps({"batch": n, "seconds": s, "samples_per_s": n * 5 / s, "threads": a.threads, "torch": torch.__version__}))
+    print(json.dumps({"batch": n, "seconds": s, "samples_per_s": n * 5 / s, "threads": a.threads, "device": a.device, "torch": torch.__version__}))
 
 
 if __name__ == "__main__":

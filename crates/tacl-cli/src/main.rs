@@ -37,14 +37,23 @@ enum Command {
     Bench(commands::bench::BenchArgs),
 }
 
-/// libtorch's OpenMP threads spin after every parallel region by default,
-/// taking the cores from the rayon threads that simulate, describe and sample
-/// between two tensor operations (measured in docs/BENCHMARKS.md). GNU OpenMP
-/// reads its settings once, when the library loads, so the program starts
-/// itself again with passive waiting unless the user chose a policy.
-fn passive_openmp() {
+/// How long libtorch's idle OpenMP threads spin before they sleep, in GNU
+/// OpenMP's units (docs/BENCHMARKS.md, "OpenMP waiting"). libgomp's default
+/// (300 000, some milliseconds) takes the cores from the rayon threads that
+/// simulate and sample between two tensor operations; passive waiting (0)
+/// makes every operation of the PPO update wake its threads through the
+/// kernel, which left the update no faster on two threads than on one. A short
+/// spin keeps the threads awake within an update and out of the way between
+/// phases.
+const OPENMP_SPIN_COUNT: &str = "30000";
+
+/// GNU OpenMP reads its settings once, when the library loads, so the program
+/// starts itself again with [`OPENMP_SPIN_COUNT`] unless the user chose a wait
+/// policy or a spin count.
+fn bounded_openmp_spin() {
     use std::os::unix::process::CommandExt;
-    if std::env::var_os("OMP_WAIT_POLICY").is_some() {
+    if std::env::var_os("OMP_WAIT_POLICY").is_some() || std::env::var_os("GOMP_SPINCOUNT").is_some()
+    {
         return;
     }
     let Ok(exe) = std::env::current_exe() else {
@@ -52,10 +61,10 @@ fn passive_openmp() {
     };
     let err = std::process::Command::new(exe)
         .args(std::env::args_os().skip(1))
-        .env("OMP_WAIT_POLICY", "PASSIVE")
+        .env("GOMP_SPINCOUNT", OPENMP_SPIN_COUNT)
         .exec();
     // Only reached when the exec failed: run as we are.
-    eprintln!("warning: could not restart with OMP_WAIT_POLICY=PASSIVE: {err}");
+    eprintln!("warning: could not restart with GOMP_SPINCOUNT={OPENMP_SPIN_COUNT}: {err}");
 }
 
 /// glibc serves allocations above 32 MiB (every minibatch activation of the
@@ -73,7 +82,7 @@ fn reuse_large_allocations() {
 }
 
 fn main() -> std::process::ExitCode {
-    passive_openmp();
+    bounded_openmp_spin();
     reuse_large_allocations();
     let cli = Cli::parse();
     let result = match &cli.command {

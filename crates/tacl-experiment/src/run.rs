@@ -150,6 +150,7 @@ fn train_run(cfg: &ExperimentConfig, layout: &Layout, r: &RunSpec, progress: boo
         &TrainOptions {
             resume,
             stop_after: 0,
+            ..Default::default()
         },
     )?;
     Ok(())

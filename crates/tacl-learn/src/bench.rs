@@ -55,8 +55,9 @@ pub fn macs_per_sample(layout: ObsLayout, actions: usize, p: &PolicyConfig) -> f
 }
 
 /// Times one update over `steps x envs` synthetic transitions on `threads`
-/// libtorch threads: the median of `repeats` updates after one untimed
-/// warm-up update.
+/// libtorch threads and `device`: the median of `repeats` updates after one
+/// untimed warm-up update.
+#[allow(clippy::too_many_arguments)]
 pub fn ppo_update(
     layout: ObsLayout,
     envs: usize,
@@ -64,6 +65,7 @@ pub fn ppo_update(
     threads: usize,
     seed: u64,
     repeats: usize,
+    device: Device,
 ) -> Result<UpdateBench> {
     tch::set_num_threads(threads as i32);
     tch::manual_seed(seed as i64);
@@ -74,7 +76,7 @@ pub fn ppo_update(
         dagger_update_freq: 0,
         ..PpoConfig::default()
     };
-    let mut ppo = Ppo::new(layout, 12, &policy, cfg.clone(), Device::Cpu)?;
+    let mut ppo = Ppo::new(layout, 12, &policy, cfg.clone(), device)?;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let n_obs = layout.num_obs();
     let mut storage = RolloutStorage::new(steps, envs, n_obs, 12);

@@ -73,7 +73,7 @@ fn out_of_range_hyper_parameters_are_named() {
 
 #[test]
 fn the_update_benchmark_reports_consistent_figures() {
-    let r = tacl_learn::bench::ppo_update(TEACHER, 8, 4, 1, 1, 1).unwrap();
+    let r = tacl_learn::bench::ppo_update(TEACHER, 8, 4, 1, 1, 1, Device::Cpu).unwrap();
     assert_eq!(r.batch, 32);
     assert!(r.seconds > 0.0 && r.samples_per_s > 0.0);
     let flops = r.samples_per_s * r.flops_per_sample / 1e9;

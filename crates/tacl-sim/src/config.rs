@@ -25,6 +25,8 @@ pub struct EnvConfig {
     pub randomization: RandomizationConfig,
     /// Segment labels for the curriculum.
     pub segments: SegmentConfig,
+    /// MuJoCo solver and contact settings.
+    pub physics: PhysicsConfig,
 }
 
 /// PD position control around the default pose.
@@ -303,6 +305,52 @@ impl Default for SegmentConfig {
     }
 }
 
+/// Which robot geoms can touch the terrain (their `conaffinity`; the robot
+/// never touches itself).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum TerrainContacts {
+    /// Every robot geom, as the MJCF has them (the previous behaviour).
+    #[default]
+    #[serde(rename = "all")]
+    All,
+    /// Feet, calves, thighs and base (the geoms of bodies named `*hip*` off):
+    /// what a hurdle, a step edge or a fall hits on the real robot; the hip
+    /// cylinders sit at the base's sides and are not penalised.
+    #[serde(rename = "no-hips")]
+    NoHips,
+    /// The feet only, as EnvPool's and MuJoCo Playground's Go1 joystick
+    /// tasks: for speed comparisons, not for terrain with obstacles (a
+    /// hurdle passes through the legs and the body).
+    #[serde(rename = "feet")]
+    Feet,
+}
+
+/// MuJoCo's solver and contact settings. The defaults are the built-in Go2
+/// MJCF's (`iterations="4" ls_iterations="10"`, every geom colliding); MuJoCo
+/// Menagerie's `go2_mjx.xml` runs 1 and 5 with feet-only collisions for MJX.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PhysicsConfig {
+    /// Newton solver iterations per physics step (`mjOption.iterations`;
+    /// Newton averages under 2 here, so this is a cap). Range [1, 1000].
+    pub solver_iterations: usize,
+    /// Line-search iterations per solver iteration (`mjOption.ls_iterations`).
+    /// Range [1, 1000].
+    pub ls_iterations: usize,
+    /// Robot geoms that collide with the terrain.
+    pub terrain_contacts: TerrainContacts,
+}
+
+impl Default for PhysicsConfig {
+    fn default() -> Self {
+        Self {
+            solver_iterations: 4,
+            ls_iterations: 10,
+            terrain_contacts: TerrainContacts::All,
+        }
+    }
+}
+
 fn check(field: &str, ok: bool, range: &str, v: impl std::fmt::Display) -> Result<()> {
     if ok {
         Ok(())
@@ -465,6 +513,19 @@ impl EnvConfig {
             (1..=256).contains(&r.model_buckets),
             "[1, 256]",
             r.model_buckets,
+        )?;
+        let p = &self.physics;
+        check(
+            "physics.solver_iterations",
+            (1..=1000).contains(&p.solver_iterations),
+            "[1, 1000]",
+            p.solver_iterations,
+        )?;
+        check(
+            "physics.ls_iterations",
+            (1..=1000).contains(&p.ls_iterations),
+            "[1, 1000]",
+            p.ls_iterations,
         )?;
         let s = &self.segments;
         check(

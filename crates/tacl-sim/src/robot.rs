@@ -9,7 +9,7 @@ use mujoco_rs::prelude::{MjData, MjModel, MjtObjBase};
 use rand::Rng;
 use tacl_terrain::HeightMap;
 
-use crate::config::RandomizationConfig;
+use crate::config::{PhysicsConfig, RandomizationConfig, TerrainContacts};
 use crate::error::{Result, SimError};
 
 /// The Go2 MJCF written for tacl (primitive collision geometry).
@@ -267,12 +267,48 @@ fn resolve_layout(model: &MjModel, source: &str) -> Result<Layout> {
     })
 }
 
+/// Writes `physics` into the compiled model: solver iterations and which
+/// robot geoms keep their contact affinity with the terrain.
+fn apply_physics(model: &mut MjModel, layout: &Layout, physics: &PhysicsConfig) {
+    // SAFETY: plain numbers of the option struct; no pointer is touched.
+    let opt = unsafe { &mut model.ffi_mut().opt };
+    opt.iterations = physics.solver_iterations as i32;
+    opt.ls_iterations = physics.ls_iterations as i32;
+    if physics.terrain_contacts == TerrainContacts::All {
+        return;
+    }
+    let nbody = model.ffi().nbody as usize;
+    let hip: Vec<bool> = (0..nbody)
+        .map(|b| {
+            model
+                .id_to_name(MjtObjBase::mjOBJ_BODY, b)
+                .unwrap_or_default()
+                .contains("hip")
+        })
+        .collect();
+    let body = model.geom_bodyid().to_vec();
+    for (g, aff) in model.geom_conaffinity_mut().iter_mut().enumerate() {
+        if g == layout.terrain_geom {
+            continue;
+        }
+        let off = match physics.terrain_contacts {
+            TerrainContacts::All => false,
+            TerrainContacts::NoHips => hip[body[g] as usize],
+            TerrainContacts::Feet => layout.geom_foot[g] < 0,
+        };
+        if off {
+            *aff = 0;
+        }
+    }
+}
+
 impl TerrainModel {
     /// Compiles `robot` on `map` and makes the randomisation buckets.
     pub fn build(
         robot: &RobotSpec,
         map: &HeightMap,
         dr: &RandomizationConfig,
+        physics: &PhysicsConfig,
         rng: &mut impl Rng,
     ) -> Result<Self> {
         if map.nx() * map.ny() > MAX_TERRAIN_SAMPLES {
@@ -306,6 +342,7 @@ impl TerrainModel {
             reason: format!("does not compile: {e}"),
         })?;
         let layout = resolve_layout(&model, &robot.source_name)?;
+        apply_physics(&mut model, &layout, physics);
         for (dst, &h) in model.hfield_data_mut().iter_mut().zip(map.heights_m()) {
             *dst = (h - lo) / elev;
         }

@@ -12,12 +12,14 @@
 //! * [`metrics`], [`logger`]: `metrics.jsonl` and TensorBoard event files;
 //! * [`policy`]: the observation layout and the learner of a run;
 //! * [`export`]: a checkpoint's learner and its ONNX export.
+//! * [`bench`]: `tacl bench train`, the loop timed by phase.
 //!
 //! A run folder holds `config.toml` (the effective configuration),
 //! `metrics.jsonl`, `tb/` and `checkpoints/ckpt_<iteration>/`.
 
 #![warn(missing_docs)]
 
+pub mod bench;
 pub mod checkpoint;
 pub mod config;
 pub mod curriculum;

@@ -191,6 +191,10 @@ pub struct PerfMetrics {
     pub collect_s: f64,
     /// Seconds of the PPO (and DAgger) update.
     pub learn_s: f64,
+    /// Seconds of the task source's end of iteration (a curriculum update
+    /// when one is due); absent in runs written before it was logged.
+    #[serde(default)]
+    pub curriculum_s: f64,
 }
 
 impl MetricsRecord {

@@ -48,6 +48,8 @@ pub struct TrainOptions {
     pub resume: bool,
     /// Stop after this many iterations of this call (tests; 0: no limit).
     pub stop_after: u64,
+    /// Write no checkpoint (`tacl bench train`: the loop without its disk writes).
+    pub no_checkpoints: bool,
 }
 
 /// Trains with the task source of `cfg.tasks.source`.
@@ -199,7 +201,9 @@ pub fn train_with(
         };
         let learn_s = t1.elapsed().as_secs_f64();
         it += 1;
+        let t2 = Instant::now();
         let curriculum = tasks.end_iteration(it)?;
+        let curriculum_s = t2.elapsed().as_secs_f64();
         let iter_s = t0.elapsed().as_secs_f64();
         let steps = (n_envs * r.steps_per_env) as u64;
         state.iteration = it;
@@ -220,6 +224,7 @@ pub fn train_with(
                 steps_per_s: steps as f64 / iter_s,
                 collect_s,
                 learn_s,
+                curriculum_s,
             },
         );
         record.tasks = tasks
@@ -230,7 +235,9 @@ pub fn train_with(
         record.curriculum = curriculum;
         logger.log(it, &record)?;
         report_progress(bar.as_ref(), &state, &window, steps as f64 / iter_s, r);
-        if it.is_multiple_of(r.save_interval) || budget_spent(r, opts, &state, it - start_it) {
+        if !opts.no_checkpoints
+            && (it.is_multiple_of(r.save_interval) || budget_spent(r, opts, &state, it - start_it))
+        {
             state.episodes = window.iter().cloned().collect();
             logger.flush();
             last_ckpt = ckpts.write(&state, r.keep_checkpoints, |dir| {

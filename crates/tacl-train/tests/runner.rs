@@ -77,6 +77,7 @@ fn a_resumed_run_reproduces_the_uninterrupted_run() {
     let opts = TrainOptions {
         resume: false,
         stop_after: 2,
+        ..Default::default()
     };
     let half = train(Some(&cfg), &b, &opts).unwrap();
     assert_eq!(half.iterations, 2);
@@ -86,6 +87,7 @@ fn a_resumed_run_reproduces_the_uninterrupted_run() {
         &TrainOptions {
             resume: true,
             stop_after: 0,
+            ..Default::default()
         },
     )
     .unwrap();

@@ -57,6 +57,7 @@ pub fn run(a: &TrainArgs) -> Result<()> {
     let opts = TrainOptions {
         resume: a.resume,
         stop_after: 0,
+        ..Default::default()
     };
     let s = tacl_train::train(cfg.as_ref(), &a.out, &opts)?;
     println!("iterations          {}", s.iterations);

@@ -70,7 +70,7 @@ impl VecEnv {
             )));
         }
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let model = TerrainModel::build(robot, &map, &cfg.randomization, &mut rng)?;
+        let model = TerrainModel::build(robot, &map, &cfg.randomization, &cfg.physics, &mut rng)?;
         let edge = tacl_terrain::layers::extreme_parkour_edge_mask(&map);
         let dr = &cfg.randomization;
         let envs = (0..num_envs)
