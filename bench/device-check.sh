@@ -18,9 +18,7 @@ nproc | tee "$OUT/nproc.txt"
 TACL_TORCH_FULL=1 make build
 T=target/release/tacl
 for envs in 256 1024; do
-  for t in 1 2 4 8 16; do
-    $T bench sim --envs $envs --threads $t --seconds 8 --json "$OUT/sim-${envs}env-${t}thr.json" | grep steps_per_s
-  done
+  $T bench sim --envs $envs --threads 1,2,4,8,16 --seconds 8 --json "$OUT/sim-${envs}env.json" | grep -E "threads|ratio"
 done
 $T bench ppo --device cuda --threads 16 --json "$OUT/ppo-cuda.json"
 $T bench train --config configs/go2-flat-cpu-noest.toml --device cuda --threads 16 \

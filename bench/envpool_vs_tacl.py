@@ -77,7 +77,7 @@ def tacl_run(tacl, envs, threads, seconds, seed, config, tmp):
     if p.returncode != 0:
         sys.exit(f"error: {' '.join(cmd)} failed:\n{p.stderr[-2000:]}")
     with open(out) as f:
-        return json.load(f)
+        return json.load(f)["results"][0]
 
 
 def main():

@@ -29,6 +29,8 @@ fn bench_sim_writes_every_figure() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(v["speedup"][0], 1.0);
+    let v = &v["results"][0];
     assert_eq!(v["envs"], 2);
     assert_eq!(v["threads"], 1);
     for key in [
@@ -48,6 +50,14 @@ fn bench_sim_writes_every_figure() {
         v["policy_steps_per_s"].as_f64().unwrap(),
     );
     assert!((p / r - 4.0).abs() < 1e-9, "decimation 4");
+}
+
+#[test]
+fn bench_sim_refuses_a_thread_count_out_of_range() {
+    let o = tacl(&["bench", "sim", "--envs", "1", "--threads", "1,0"]);
+    assert_eq!(o.status.code(), Some(1));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("--threads 0") && e.contains("[1, 1024]"), "{e}");
 }
 
 #[test]

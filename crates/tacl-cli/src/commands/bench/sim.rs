@@ -16,9 +16,9 @@ pub struct SimArgs {
     /// Environments.
     #[arg(long, default_value_t = 64)]
     envs: usize,
-    /// Threads.
-    #[arg(long, default_value_t = 1)]
-    threads: usize,
+    /// Thread counts (comma-separated), each run in turn. Range [1, 1024].
+    #[arg(long, value_delimiter = ',', default_value = "1")]
+    threads: Vec<usize>,
     /// Seconds of environment stepping to measure (the bare loop replays them).
     #[arg(long, default_value_t = 10.0)]
     seconds: f64,
@@ -36,6 +36,15 @@ pub struct SimArgs {
     seed: u64,
 }
 
+/// What `tacl bench sim --json` writes.
+#[derive(serde::Serialize)]
+struct SimScaling {
+    /// One entry per thread count, in the order given.
+    results: Vec<bench::SimBench>,
+    /// Each entry's policy steps/s over the first entry's.
+    speedup: Vec<f64>,
+}
+
 /// Runs `tacl bench sim`.
 pub fn run(a: &SimArgs) -> Result<()> {
     anyhow::ensure!(
@@ -43,6 +52,9 @@ pub fn run(a: &SimArgs) -> Result<()> {
         "--seconds {} is outside (0, 3600]",
         a.seconds
     );
+    if let Some(&t) = a.threads.iter().find(|&&t| !(1..=1024).contains(&t)) {
+        anyhow::bail!("--threads {t} is outside [1, 1024]");
+    }
     let cfg = match &a.config {
         Some(p) => EnvConfig::load(p)?,
         None => EnvConfig::default(),
@@ -62,22 +74,39 @@ pub fn run(a: &SimArgs) -> Result<()> {
         RandomFeasibleSampler::new(energy, SamplerConfig::default())?,
         a.seed,
     );
-    eprintln!(
-        "bench sim: {} envs on {} threads, {} s of stepping ...",
-        a.envs, a.threads, a.seconds
-    );
-    let r = bench::run(
-        cfg,
-        &robot,
-        map.clone(),
-        &mut tasks,
-        a.envs,
-        a.threads,
-        a.seconds,
-        a.seed,
-    )?;
-    let text = serde_json::to_string_pretty(&r)?;
-    println!("{text}");
+    let mut results = Vec::new();
+    for &threads in &a.threads {
+        eprintln!(
+            "bench sim: {} envs on {threads} threads, {} s of stepping ...",
+            a.envs, a.seconds
+        );
+        let r = bench::run(
+            cfg.clone(),
+            &robot,
+            map.clone(),
+            &mut tasks,
+            a.envs,
+            threads,
+            a.seconds,
+            a.seed,
+        )?;
+        println!("{}", serde_json::to_string_pretty(&r)?);
+        results.push(r);
+    }
+    let first = results[0].policy_steps_per_s;
+    let speedup: Vec<f64> = results
+        .iter()
+        .map(|r| r.policy_steps_per_s / first)
+        .collect();
+    if results.len() > 1 {
+        for (r, s) in results.iter().zip(&speedup) {
+            println!(
+                "threads {:>4}: {:>9.0} policy steps/s  x{s:.2}",
+                r.threads, r.policy_steps_per_s
+            );
+        }
+    }
+    let text = serde_json::to_string_pretty(&SimScaling { results, speedup })?;
     if let Some(p) = &a.json {
         tacl_terrain::io::write_atomic(p, |w| std::io::Write::write_all(w, text.as_bytes()))
             .with_context(|| format!("{}: cannot write", p.display()))?;
