@@ -235,3 +235,44 @@ fn bench_train_refuses_bad_arguments_by_name() {
         assert!(e.contains(want), "{flag} {value}: {e}");
     }
 }
+
+#[test]
+fn bench_train_takes_an_experiment_and_a_method_it_does_not_train() {
+    let dir = tempfile::tempdir().unwrap();
+    let exp = dir.path().join("experiment.toml");
+    std::fs::write(
+        &exp,
+        "methods = [\"tacl\"]\nseeds = [5]\nenv_steps = 1000\nprotocols = [\"random-feasible\"]\n\
+         [train.map]\npreset = \"flat\"\nflat_size_m = [6.0, 6.0]\n\
+         [train.runner]\nnum_envs = 3\nsteps_per_env = 4\nnum_threads = 1\n\
+         [train.policy]\nactor_hidden = [16]\ncritic_hidden = [16]\n",
+    )
+    .unwrap();
+    let json = dir.path().join("train.json");
+    let o = tacl(&[
+        "bench",
+        "train",
+        "--experiment",
+        exp.to_str().unwrap(),
+        "--method",
+        "randst",
+        "--iterations",
+        "2",
+        "--warmup",
+        "0",
+        "--repeats",
+        "1",
+        "--sim-seconds",
+        "0.1",
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let r = &v["results"][0];
+    assert_eq!(r["method"], "randst");
+    assert_eq!(r["envs"], 3);
+    assert_eq!(r["steps_per_iteration"], 12);
+    assert_eq!(r["warmup_iterations"], 0);
+}

@@ -13,8 +13,9 @@ pub struct TrainArgs {
     /// Training configuration (TOML, as `tacl train --config`).
     #[arg(long, conflicts_with = "experiment")]
     config: Option<PathBuf>,
-    /// An experiment file instead: its first seed's run of --method (or of
-    /// its first method), with the experiment's base configuration.
+    /// An experiment file instead: its first seed's run of --method (of its
+    /// first method when left out; a method the experiment does not train
+    /// runs on its first run's configuration).
     #[arg(long)]
     experiment: Option<PathBuf>,
     /// The method (sets tasks.source): randst, file, tacl, tacl-nocvae or hcl.
@@ -65,10 +66,15 @@ fn load(a: &TrainArgs) -> Result<(TrainConfig, PathBuf)> {
             let e = tacl_experiment::ExperimentConfig::load(p)?;
             let runs = e.runs()?;
             let want = a.method.as_deref().map(Method::parse).transpose()?;
+            // The run of that method, or the first run with its method replaced.
+            let pick = runs
+                .iter()
+                .position(|r| want.is_none_or(|m| r.method == m))
+                .unwrap_or(0);
             let run = runs
                 .into_iter()
-                .find(|r| want.is_none_or(|m| r.method == m))
-                .with_context(|| format!("{}: no run of method {:?}", p.display(), a.method))?;
+                .nth(pick)
+                .with_context(|| format!("{}: the experiment has no run", p.display()))?;
             (run.config, p.clone())
         }
         (None, None) => anyhow::bail!("give --config <run.toml> or --experiment <experiment.toml>"),
