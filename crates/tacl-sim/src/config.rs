@@ -325,30 +325,24 @@ pub enum TerrainContacts {
     Feet,
 }
 
-/// MuJoCo's solver and contact settings. The defaults are the built-in Go2
-/// MJCF's (`iterations="4" ls_iterations="10"`, every geom colliding); MuJoCo
-/// Menagerie's `go2_mjx.xml` runs 1 and 5 with feet-only collisions for MJX.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+/// MuJoCo's solver and contact settings. Left out, the robot MJCF's own
+/// `<option>` holds (the built-in Go2: `iterations="4" ls_iterations="10"`,
+/// every geom colliding); MuJoCo Menagerie's `go2_mjx.xml` runs 1 and 5 with
+/// feet-only collisions for MJX.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PhysicsConfig {
     /// Newton solver iterations per physics step (`mjOption.iterations`;
-    /// Newton averages under 2 here, so this is a cap). Range [1, 1000].
-    pub solver_iterations: usize,
-    /// Line-search iterations per solver iteration (`mjOption.ls_iterations`).
-    /// Range [1, 1000].
-    pub ls_iterations: usize,
+    /// Newton averages under 2 here, so this is a cap); the MJCF's when
+    /// unset. Range [1, 1000].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub solver_iterations: Option<usize>,
+    /// Line-search iterations per solver iteration (`mjOption.ls_iterations`);
+    /// the MJCF's when unset. Range [1, 1000].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ls_iterations: Option<usize>,
     /// Robot geoms that collide with the terrain.
     pub terrain_contacts: TerrainContacts,
-}
-
-impl Default for PhysicsConfig {
-    fn default() -> Self {
-        Self {
-            solver_iterations: 4,
-            ls_iterations: 10,
-            terrain_contacts: TerrainContacts::All,
-        }
-    }
 }
 
 fn check(field: &str, ok: bool, range: &str, v: impl std::fmt::Display) -> Result<()> {
@@ -515,18 +509,14 @@ impl EnvConfig {
             r.model_buckets,
         )?;
         let p = &self.physics;
-        check(
-            "physics.solver_iterations",
-            (1..=1000).contains(&p.solver_iterations),
-            "[1, 1000]",
-            p.solver_iterations,
-        )?;
-        check(
-            "physics.ls_iterations",
-            (1..=1000).contains(&p.ls_iterations),
-            "[1, 1000]",
-            p.ls_iterations,
-        )?;
+        for (field, v) in [
+            ("physics.solver_iterations", p.solver_iterations),
+            ("physics.ls_iterations", p.ls_iterations),
+        ] {
+            if let Some(n) = v {
+                check(field, (1..=1000).contains(&n), "[1, 1000]", n)?;
+            }
+        }
         let s = &self.segments;
         check(
             "segments.time_tolerance_s",

@@ -267,13 +267,18 @@ fn resolve_layout(model: &MjModel, source: &str) -> Result<Layout> {
     })
 }
 
-/// Writes `physics` into the compiled model: solver iterations and which
-/// robot geoms keep their contact affinity with the terrain.
+/// Writes `physics` into the compiled model: the solver iterations it sets
+/// (the MJCF's stay otherwise) and which robot geoms keep their contact
+/// affinity with the terrain.
 fn apply_physics(model: &mut MjModel, layout: &Layout, physics: &PhysicsConfig) {
     // SAFETY: plain numbers of the option struct; no pointer is touched.
     let opt = unsafe { &mut model.ffi_mut().opt };
-    opt.iterations = physics.solver_iterations as i32;
-    opt.ls_iterations = physics.ls_iterations as i32;
+    if let Some(n) = physics.solver_iterations {
+        opt.iterations = n as i32;
+    }
+    if let Some(n) = physics.ls_iterations {
+        opt.ls_iterations = n as i32;
+    }
     if physics.terrain_contacts == TerrainContacts::All {
         return;
     }

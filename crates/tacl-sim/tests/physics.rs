@@ -55,10 +55,40 @@ fn the_defaults_are_the_mjcf_s_own_settings() {
 }
 
 #[test]
+fn a_users_mjcf_keeps_its_own_solver_settings_unless_the_config_sets_them() {
+    let mjcf = GO2_MJCF.replace(
+        "iterations=\"4\" ls_iterations=\"10\"",
+        "iterations=\"20\" ls_iterations=\"7\"",
+    );
+    assert_ne!(mjcf, GO2_MJCF);
+    let robot = RobotSpec {
+        mjcf,
+        source_name: "user.xml".into(),
+    };
+    let build = |physics: PhysicsConfig| {
+        let cfg = EnvConfig {
+            randomization: RandomizationConfig::off(),
+            physics,
+            ..Default::default()
+        };
+        let map = Arc::new(HeightMap::flat(41, 41, 0.05, [0.0, 0.0], 0.0));
+        let env = VecEnv::new(cfg, &robot, map, 1, 1, 1).unwrap();
+        let m = env.terrain_model().models[0].clone();
+        (m.opt().iterations, m.opt().ls_iterations)
+    };
+    assert_eq!(build(PhysicsConfig::default()), (20, 7));
+    let set = PhysicsConfig {
+        solver_iterations: Some(2),
+        ..Default::default()
+    };
+    assert_eq!(build(set), (2, 7));
+}
+
+#[test]
 fn solver_iterations_reach_the_model() {
     let m = model_with(PhysicsConfig {
-        solver_iterations: 1,
-        ls_iterations: 5,
+        solver_iterations: Some(1),
+        ls_iterations: Some(5),
         ..Default::default()
     });
     assert_eq!((m.opt().iterations, m.opt().ls_iterations), (1, 5));
@@ -102,21 +132,21 @@ fn out_of_range_physics_is_refused_by_name() {
         (
             "physics.solver_iterations",
             PhysicsConfig {
-                solver_iterations: 0,
+                solver_iterations: Some(0),
                 ..Default::default()
             },
         ),
         (
             "physics.solver_iterations",
             PhysicsConfig {
-                solver_iterations: 1001,
+                solver_iterations: Some(1001),
                 ..Default::default()
             },
         ),
         (
             "physics.ls_iterations",
             PhysicsConfig {
-                ls_iterations: 0,
+                ls_iterations: Some(0),
                 ..Default::default()
             },
         ),

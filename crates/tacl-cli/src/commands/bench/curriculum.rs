@@ -1,12 +1,8 @@
 //! `tacl bench curriculum`: the curriculum against a known answer.
 
 use std::path::PathBuf;
-use std::sync::Arc;
 
 use anyhow::{Context, Result};
-use tacl_tasks::{FeasibilityConfig, HardEnergy};
-use tacl_terrain::generate::map_a::{self, MapAConfig};
-use tacl_terrain::{TerrainLayers, TraversabilityConfig};
 
 #[derive(clap::Args, Debug)]
 pub struct CurriculumArgs {
@@ -38,13 +34,7 @@ pub fn run(a: &CurriculumArgs) -> Result<()> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(a.threads)
         .build()?;
-    let map = Arc::new(map_a::generate(&MapAConfig::default(), 1)?.map);
-    let layers = TerrainLayers::compute(&map, &TraversabilityConfig::default())?;
-    let energy = HardEnergy::new(
-        map.clone(),
-        layers.traversable.clone(),
-        FeasibilityConfig::default(),
-    )?;
+    let (map, energy) = super::map_a_energy()?;
     let mut cfg = BenchConfig {
         seed: a.seed,
         ..Default::default()

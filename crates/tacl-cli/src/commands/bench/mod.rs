@@ -1,6 +1,11 @@
 //! `tacl bench`: benchmarks that print their figures (never run as tests).
 
+use std::sync::Arc;
+
 use anyhow::Result;
+use tacl_tasks::{FeasibilityConfig, HardEnergy};
+use tacl_terrain::generate::map_a::{self, MapAConfig};
+use tacl_terrain::{HeightMap, TerrainLayers, TraversabilityConfig};
 
 mod curriculum;
 mod ppo;
@@ -40,4 +45,25 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         BenchKind::Curriculum(a) => curriculum::run(a),
         BenchKind::Train(a) => train::run(a),
     }
+}
+
+/// The built-in map-a (seed 1) the simulator and curriculum benchmarks run
+/// on, with its feasibility energy.
+fn map_a_energy() -> Result<(Arc<HeightMap>, HardEnergy)> {
+    let map = Arc::new(map_a::generate(&MapAConfig::default(), 1)?.map);
+    let layers = TerrainLayers::compute(&map, &TraversabilityConfig::default())?;
+    let energy = HardEnergy::new(
+        map.clone(),
+        layers.traversable.clone(),
+        FeasibilityConfig::default(),
+    )?;
+    Ok((map, energy))
+}
+
+/// Refuses a `--threads` list with a count outside [1, 1024].
+fn check_threads(threads: &[usize]) -> Result<()> {
+    if let Some(&t) = threads.iter().find(|&&t| !(1..=1024).contains(&t)) {
+        anyhow::bail!("--threads {t} is outside [1, 1024]");
+    }
+    Ok(())
 }

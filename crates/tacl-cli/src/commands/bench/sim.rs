@@ -1,14 +1,11 @@
 //! `tacl bench sim`: the environment against a bare `mj_step` loop.
 
 use std::path::PathBuf;
-use std::sync::Arc;
 
 use anyhow::{Context, Result};
 use tacl_sim::bench;
 use tacl_sim::{EnvConfig, RobotSpec};
-use tacl_tasks::{FeasibilityConfig, HardEnergy, RandomFeasibleSampler, SamplerConfig};
-use tacl_terrain::generate::map_a::{self, MapAConfig};
-use tacl_terrain::{TerrainLayers, TraversabilityConfig};
+use tacl_tasks::{RandomFeasibleSampler, SamplerConfig};
 use tacl_train::tasks::RandomFeasibleTasks;
 
 #[derive(clap::Args, Debug)]
@@ -52,9 +49,7 @@ pub fn run(a: &SimArgs) -> Result<()> {
         "--seconds {} is outside (0, 3600]",
         a.seconds
     );
-    if let Some(&t) = a.threads.iter().find(|&&t| !(1..=1024).contains(&t)) {
-        anyhow::bail!("--threads {t} is outside [1, 1024]");
-    }
+    super::check_threads(&a.threads)?;
     let cfg = match &a.config {
         Some(p) => EnvConfig::load(p)?,
         None => EnvConfig::default(),
@@ -63,13 +58,7 @@ pub fn run(a: &SimArgs) -> Result<()> {
         Some(p) => RobotSpec::from_file(p)?,
         None => RobotSpec::go2(),
     };
-    let map = Arc::new(map_a::generate(&MapAConfig::default(), 1)?.map);
-    let layers = TerrainLayers::compute(&map, &TraversabilityConfig::default())?;
-    let energy = HardEnergy::new(
-        map.clone(),
-        layers.traversable.clone(),
-        FeasibilityConfig::default(),
-    )?;
+    let (map, energy) = super::map_a_energy()?;
     let mut tasks = RandomFeasibleTasks::new(
         RandomFeasibleSampler::new(energy, SamplerConfig::default())?,
         a.seed,

@@ -60,40 +60,38 @@ struct Report {
 }
 
 fn load(a: &TrainArgs) -> Result<(TrainConfig, PathBuf)> {
-    let mut cfg = match (&a.config, &a.experiment) {
+    let method = a.method.as_deref().map(Method::parse).transpose()?;
+    let (mut cfg, path) = match (&a.config, &a.experiment) {
         (Some(p), _) => (TrainConfig::load(p)?, p.clone()),
         (None, Some(p)) => {
-            let e = tacl_experiment::ExperimentConfig::load(p)?;
-            let runs = e.runs()?;
-            let want = a.method.as_deref().map(Method::parse).transpose()?;
+            let mut runs = tacl_experiment::ExperimentConfig::load(p)?.runs()?;
             // The run of that method, or the first run with its method replaced.
             let pick = runs
                 .iter()
-                .position(|r| want.is_none_or(|m| r.method == m))
+                .position(|r| method.is_none_or(|m| r.method == m))
                 .unwrap_or(0);
-            let run = runs
-                .into_iter()
-                .nth(pick)
-                .with_context(|| format!("{}: the experiment has no run", p.display()))?;
-            (run.config, p.clone())
+            anyhow::ensure!(
+                !runs.is_empty(),
+                "{}: the experiment has no run",
+                p.display()
+            );
+            (runs.swap_remove(pick).config, p.clone())
         }
         (None, None) => anyhow::bail!("give --config <run.toml> or --experiment <experiment.toml>"),
     };
-    if let Some(m) = &a.method {
-        cfg.0.tasks.source = Method::parse(m)?;
+    if let Some(m) = method {
+        cfg.tasks.source = m;
     }
     if let Some(d) = &a.device {
-        cfg.0.runner.device = d.clone();
+        cfg.runner.device = d.clone();
     }
-    Ok(cfg)
+    Ok((cfg, path))
 }
 
 /// Runs `tacl bench train`.
 pub fn run(a: &TrainArgs) -> Result<()> {
     let (cfg, path) = load(a)?;
-    if let Some(&t) = a.threads.iter().find(|&&t| !(1..=1024).contains(&t)) {
-        anyhow::bail!("--threads {t} is outside [1, 1024]");
-    }
+    super::check_threads(&a.threads)?;
     let threads = if a.threads.is_empty() {
         vec![cfg.runner.num_threads]
     } else {
