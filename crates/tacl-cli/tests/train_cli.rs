@@ -115,6 +115,52 @@ fn a_run_killed_mid_checkpoint_keeps_the_previous_one_and_resumes_exactly() {
 }
 
 #[test]
+fn a_run_killed_while_pruning_leaves_no_half_checkpoint_and_resumes_exactly() {
+    let root = tempfile::tempdir().unwrap();
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    let full_cfg = root.path().join("full.toml");
+    std::fs::write(&full_cfg, TINY).unwrap();
+    let keep1 = root.path().join("keep1.toml");
+    std::fs::write(
+        &keep1,
+        TINY.replace("keep_checkpoints = 0", "keep_checkpoints = 1"),
+    )
+    .unwrap();
+    let (full, killed) = (root.path().join("full"), root.path().join("killed"));
+    let o = tacl(
+        &["train", "--config", &s(&full_cfg), "--out", &s(&full)],
+        &[],
+    );
+    assert!(o.status.success(), "{}", text(&o));
+
+    // Dies while removing checkpoint 2, after checkpoint 4 was written.
+    let o = tacl(
+        &["train", "--config", &s(&keep1), "--out", &s(&killed)],
+        &[("TACL_ABORT_DURING_PRUNE", "1")],
+    );
+    assert!(!o.status.success(), "the hook must kill the run");
+    let ck = killed.join("checkpoints");
+    assert!(ck.join("ckpt_00000004/state.json").is_file());
+    assert!(ck.join(".deleting-ckpt_00000002").is_dir());
+    assert!(!ck.join("ckpt_00000002").exists());
+    // What an older version's pruning could leave: a checkpoint folder
+    // without its state.
+    std::fs::create_dir_all(ck.join("ckpt_00000001")).unwrap();
+    std::fs::write(ck.join("ckpt_00000001/policy.safetensors"), b"x").unwrap();
+
+    let o = tacl(&["train", "--resume", "--out", &s(&killed)], &[]);
+    assert!(o.status.success(), "{}", text(&o));
+    let left: Vec<String> = std::fs::read_dir(&ck)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    assert_eq!(left, ["ckpt_00000006"], "only the newest is kept");
+    let a = std::fs::read(full.join("checkpoints/ckpt_00000006/policy.safetensors")).unwrap();
+    let b = std::fs::read(ck.join("ckpt_00000006/policy.safetensors")).unwrap();
+    assert!(a == b, "weights differ from the uninterrupted run");
+}
+
+#[test]
 fn bad_configurations_and_checkpoints_are_refused_and_leave_the_run_as_it_was() {
     let root = tempfile::tempdir().unwrap();
     let s = |p: &Path| p.to_str().unwrap().to_string();

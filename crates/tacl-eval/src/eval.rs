@@ -233,10 +233,20 @@ pub fn evaluate(
     opts: &EvalOptions,
 ) -> Result<EvalReport> {
     opts.protocol.validate()?;
-    if opts.num_envs == 0 || opts.num_threads == 0 {
+    if opts.num_envs == 0 {
         return Err(EvalError::config(
             "num_envs",
-            "need at least one environment and one thread",
+            "need at least one environment",
+        ));
+    }
+    if !(1..=tacl_sim::MAX_THREADS).contains(&opts.num_threads) {
+        return Err(EvalError::config(
+            "--threads",
+            format!(
+                "{} is outside [1, {}]",
+                opts.num_threads,
+                tacl_sim::MAX_THREADS
+            ),
         ));
     }
     let t0 = std::time::Instant::now();

@@ -71,11 +71,11 @@ impl RunOptions {
             ));
         }
         if let Some(t) = self.eval_threads
-            && !(1..=1024).contains(&t)
+            && !(1..=tacl_sim::MAX_THREADS).contains(&t)
         {
             return Err(ExperimentError::config(
                 "--eval-threads",
-                format!("{t} is outside the range [1, 1024]"),
+                format!("{t} is outside the range [1, {}]", tacl_sim::MAX_THREADS),
             ));
         }
         Ok(())

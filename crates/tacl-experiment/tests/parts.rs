@@ -61,7 +61,7 @@ climb_trials_per_platform = 1
     };
     let e = tacl_experiment::run_with(&cfg, &out, &bad).unwrap_err();
     assert!(
-        e.to_string().contains("--eval-threads") && e.to_string().contains("[1, 1024]"),
+        e.to_string().contains("--eval-threads") && e.to_string().contains("[1, 256]"),
         "{e}"
     );
 

@@ -26,3 +26,10 @@ pub enum LearnError {
 
 /// Result alias of the learning crate.
 pub type Result<T, E = LearnError> = std::result::Result<T, E>;
+
+/// libtorch's message without its C++ stack: the text before
+/// "Exception raised from", on one line.
+pub fn plain_torch(msg: &str) -> String {
+    let head = msg.split("Exception raised from").next().unwrap_or(msg);
+    head.split_whitespace().collect::<Vec<_>>().join(" ")
+}

@@ -41,7 +41,8 @@ impl ObsLayout {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PolicyConfig {
-    /// Actor backbone hidden sizes.
+    /// Actor backbone hidden sizes. Every size list: 1 to 8 layers of
+    /// [1, 4096] units each.
     pub actor_hidden: Vec<i64>,
     /// Critic hidden sizes.
     pub critic_hidden: Vec<i64>,
@@ -49,7 +50,7 @@ pub struct PolicyConfig {
     pub scan_encoder: Vec<i64>,
     /// Privileged encoder sizes (last = latent).
     pub priv_encoder: Vec<i64>,
-    /// Initial action standard deviation.
+    /// Initial action standard deviation. Range (0, 10].
     pub init_noise_std: f64,
     /// Estimator hidden sizes (proprio -> privileged explicit state).
     pub estimator_hidden: Vec<i64>,
@@ -72,6 +73,49 @@ impl Default for PolicyConfig {
             estimator_hidden: vec![128, 64],
             actor_output_gain: 1.0,
         }
+    }
+}
+
+impl PolicyConfig {
+    /// Checks every field against its range, before any network is built.
+    pub fn validate(&self) -> crate::Result<()> {
+        let bad = |field: &str, reason: String| crate::LearnError::Config {
+            field: format!("policy.{field}"),
+            reason,
+        };
+        for (name, sizes) in [
+            ("actor_hidden", &self.actor_hidden),
+            ("critic_hidden", &self.critic_hidden),
+            ("scan_encoder", &self.scan_encoder),
+            ("priv_encoder", &self.priv_encoder),
+            ("estimator_hidden", &self.estimator_hidden),
+        ] {
+            if !(1..=8).contains(&sizes.len()) {
+                return Err(bad(
+                    name,
+                    format!("{} layers; the range is [1, 8] layers", sizes.len()),
+                ));
+            }
+            if let Some(s) = sizes.iter().find(|s| !(1..=4096).contains(*s)) {
+                return Err(bad(
+                    name,
+                    format!("a layer of {s} units in {sizes:?}; the range is [1, 4096] units"),
+                ));
+            }
+        }
+        if !(self.init_noise_std > 0.0 && self.init_noise_std <= 10.0) {
+            return Err(bad(
+                "init_noise_std",
+                format!("{} is outside the range (0, 10]", self.init_noise_std),
+            ));
+        }
+        if !(self.actor_output_gain > 0.0 && self.actor_output_gain <= 1.0) {
+            return Err(bad(
+                "actor_output_gain",
+                format!("{} is outside the range (0, 1]", self.actor_output_gain),
+            ));
+        }
+        Ok(())
     }
 }
 

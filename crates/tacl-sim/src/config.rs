@@ -160,6 +160,7 @@ impl Default for TerminationConfig {
 }
 
 /// Reward scales (multiplied by the policy dt at start-up, as the reference).
+/// Each scale: range [-10^4, 10^4].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RewardConfig {
@@ -196,6 +197,29 @@ pub struct RewardConfig {
     /// `feet_edge` applies above this terrain level (reference: 3). Tasks without
     /// a level (any map other than map-hcl) are always penalised.
     pub feet_edge_min_level: u32,
+}
+
+impl RewardConfig {
+    /// Every scale with its field name, in the order of the reward terms
+    /// (`rewards::TERMS`; a test holds the two together).
+    pub fn named_scales(&self) -> [(&'static str, f64); 14] {
+        [
+            ("tracking_goal_vel", self.tracking_goal_vel),
+            ("tracking_yaw", self.tracking_yaw),
+            ("lin_vel_z", self.lin_vel_z),
+            ("ang_vel_xy", self.ang_vel_xy),
+            ("orientation", self.orientation),
+            ("dof_acc", self.dof_acc),
+            ("collision", self.collision),
+            ("action_rate", self.action_rate),
+            ("delta_torques", self.delta_torques),
+            ("torques", self.torques),
+            ("hip_pos", self.hip_pos),
+            ("dof_error", self.dof_error),
+            ("feet_stumble", self.feet_stumble),
+            ("feet_edge", self.feet_edge),
+        ]
+    }
 }
 
 impl Default for RewardConfig {
@@ -243,7 +267,7 @@ pub struct RandomizationConfig {
     pub motor_strength_range: [f64; 2],
     /// Push every environment now and then.
     pub push: bool,
-    /// Interval between pushes, s.
+    /// Interval between pushes, s. Range (0, 10^6].
     pub push_interval_s: f64,
     /// Pushes set the base xy velocity to U(-v, v), m/s.
     pub push_max_vel_mps: f64,
@@ -384,6 +408,27 @@ impl EnvConfig {
     /// Checks every field against its documented range.
     pub fn validate(&self) -> Result<()> {
         let c = &self.control;
+        // Reward scales, each finite and at most 10^4 in size.
+        for (name, v) in self.rewards.named_scales() {
+            check(
+                &format!("rewards.{name}"),
+                v.is_finite() && v.abs() <= 1e4,
+                "[-10^4, 10^4]",
+                v,
+            )?;
+        }
+        if let Some(j) = c
+            .default_joint_rad
+            .iter()
+            .position(|a| !(-3.2..=3.2).contains(a))
+        {
+            check(
+                "control.default_joint_rad",
+                false,
+                "[-3.2, 3.2] rad each",
+                format!("joint {j}: {}", c.default_joint_rad[j]),
+            )?;
+        }
         check("control.kp", c.kp > 0.0 && c.kp <= 500.0, "(0, 500]", c.kp)?;
         check("control.kd", (0.0..=50.0).contains(&c.kd), "[0, 50]", c.kd)?;
         check(
@@ -492,8 +537,8 @@ impl EnvConfig {
         )?;
         check(
             "randomization.push_interval_s",
-            r.push_interval_s > 0.0,
-            "(0, inf)",
+            r.push_interval_s > 0.0 && r.push_interval_s <= 1e6,
+            "(0, 10^6]",
             r.push_interval_s,
         )?;
         check(

@@ -21,6 +21,11 @@ pub mod rewards;
 pub mod robot;
 pub mod task;
 
+/// The most worker threads any command takes (`runner.num_threads`,
+/// `--threads`): more than a large machine has cores, and few enough that a
+/// thread pool and libtorch's OpenMP team still start.
+pub const MAX_THREADS: usize = 256;
+
 pub use config::EnvConfig;
 pub use env::{EpisodeInfo, SegmentEnd, SegmentOutcome, VecEnv, obs};
 pub use error::{Result, SimError};

@@ -145,23 +145,7 @@ pub const NUM_TERMS: usize = TERMS.len();
 
 /// Scales of [`TERMS`] from the configuration, times the policy dt.
 pub fn scaled(cfg: &RewardConfig, dt_s: f64) -> [f64; NUM_TERMS] {
-    let raw = [
-        cfg.tracking_goal_vel,
-        cfg.tracking_yaw,
-        cfg.lin_vel_z,
-        cfg.ang_vel_xy,
-        cfg.orientation,
-        cfg.dof_acc,
-        cfg.collision,
-        cfg.action_rate,
-        cfg.delta_torques,
-        cfg.torques,
-        cfg.hip_pos,
-        cfg.dof_error,
-        cfg.feet_stumble,
-        cfg.feet_edge,
-    ];
-    raw.map(|s| s * dt_s)
+    cfg.named_scales().map(|(_, s)| s * dt_s)
 }
 
 /// Evaluates every term: writes the scaled values into `out` and returns the
@@ -187,6 +171,12 @@ pub fn evaluate(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_configured_scales_are_in_the_order_of_the_terms() {
+        let names = RewardConfig::default().named_scales().map(|(n, _)| n);
+        assert_eq!(names, TERMS.map(|(n, _)| n));
+    }
 
     #[test]
     fn goal_velocity_is_capped_at_the_command_and_yaw_decays() {

@@ -2,8 +2,17 @@
 //! holding the policy weights (`policy.safetensors`), the optimiser state
 //! (`optimizer.safetensors`), the task source's state (`tasks/`) and the
 //! runner's counters (`state.json`, written last). A checkpoint is written
-//! into a `.partial-*` folder, synced, and renamed into place, so a run
-//! killed at any moment keeps every earlier checkpoint whole.
+//! into a `.partial-*` folder, synced, and renamed into place, and an old one
+//! is renamed to `.deleting-*` before it is removed, so a run killed at any
+//! moment keeps every other checkpoint whole and leaves no half folder under
+//! a checkpoint's name.
+//!
+//! Checkpoints at multiples of `runner.save_interval` are *resume points*:
+//! the environments restart there, so the run continues from one exactly. A
+//! checkpoint written where a budget stopped the run off the interval is for
+//! evaluation and export; a resume continues from the resume point before it
+//! and recomputes the iterations in between, which gives the uninterrupted
+//! run's results exactly.
 
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -93,6 +102,17 @@ impl Checkpoints {
         self.list().pop()
     }
 
+    /// Complete checkpoints at multiples of `save_interval`, newest first.
+    pub fn resume_points(&self, save_interval: u64) -> Vec<(u64, PathBuf)> {
+        let mut v: Vec<_> = self
+            .list()
+            .into_iter()
+            .filter(|(i, _)| i.is_multiple_of(save_interval.max(1)))
+            .collect();
+        v.reverse();
+        v
+    }
+
     /// The checkpoint after exactly `iteration` iterations.
     pub fn at(&self, iteration: u64) -> Result<PathBuf> {
         self.list()
@@ -110,11 +130,13 @@ impl Checkpoints {
 
     /// Writes a checkpoint: `fill` writes the files into the staging folder
     /// it is given; then `state.json`, a sync and the rename. Old checkpoints
-    /// beyond `keep` (0: keep all) are removed afterwards.
+    /// beyond `keep` (0: keep all) are removed afterwards, except the newest
+    /// resume point (a multiple of `save_interval`).
     pub fn write(
         &self,
         state: &RunnerState,
         keep: usize,
+        save_interval: u64,
         fill: impl FnOnce(&Path) -> Result<()>,
     ) -> Result<PathBuf> {
         fs::create_dir_all(&self.dir).map_err(|e| TrainError::io(&self.dir, e))?;
@@ -145,13 +167,52 @@ impl Checkpoints {
         }
         fs::rename(&staging, &final_path).map_err(|e| TrainError::io(&final_path, e))?;
         sync_dir(&self.dir);
-        if keep > 0 {
-            let all = self.list();
-            for (_, p) in all.iter().take(all.len().saturating_sub(keep)) {
-                let _ = fs::remove_dir_all(p);
+        self.prune(keep, save_interval);
+        Ok(final_path)
+    }
+
+    /// Removes what a killed run left (`.deleting-*` folders, checkpoint
+    /// folders without `state.json` from older versions' pruning) and the
+    /// checkpoints beyond the newest `keep`, sparing the newest resume point.
+    /// Each goes by a rename to `.deleting-*` first: a kill part-way leaves
+    /// nothing under a checkpoint's name. Best effort: a folder that cannot
+    /// be removed is tried again at the next checkpoint.
+    pub fn prune(&self, keep: usize, save_interval: u64) {
+        let Ok(rd) = fs::read_dir(&self.dir) else {
+            return;
+        };
+        for e in rd.filter_map(|e| e.ok()) {
+            let name = e.file_name().to_string_lossy().into_owned();
+            let p = e.path();
+            if name.starts_with(".deleting-") {
+                let _ = fs::remove_dir_all(&p);
+            } else if name.starts_with("ckpt_") && p.is_dir() && !p.join("state.json").is_file() {
+                self.remove(&p, &name);
             }
         }
-        Ok(final_path)
+        if keep == 0 {
+            return;
+        }
+        let all = self.list();
+        let spared = self.resume_points(save_interval).first().map(|c| c.0);
+        for (it, p) in all.iter().take(all.len().saturating_sub(keep)) {
+            if Some(*it) != spared {
+                self.remove(p, &folder_name(*it));
+            }
+        }
+    }
+
+    fn remove(&self, p: &Path, name: &str) {
+        let doomed = self.dir.join(format!(".deleting-{name}"));
+        if fs::rename(p, &doomed).is_ok() {
+            sync_dir(&self.dir);
+            if deletion_abort_requested() {
+                // Test hook: die like a killed process, between the rename
+                // and the removal.
+                std::process::abort();
+            }
+            let _ = fs::remove_dir_all(&doomed);
+        }
     }
 
     /// Reads the counters of the checkpoint in `dir`.
@@ -166,4 +227,17 @@ impl Checkpoints {
             reason: format!("corrupt: {e}"),
         })
     }
+}
+
+/// `path (reason); ...` of checkpoints that are not whole.
+pub fn describe(bad: &[(PathBuf, String)]) -> String {
+    bad.iter()
+        .map(|(p, r)| format!("{}: {r}", p.display()))
+        .collect::<Vec<_>>()
+        .join("; ")
+}
+
+/// The test hook `TACL_ABORT_DURING_PRUNE=1`.
+fn deletion_abort_requested() -> bool {
+    std::env::var_os("TACL_ABORT_DURING_PRUNE").is_some_and(|v| v == "1")
 }

@@ -82,7 +82,7 @@ pub struct RunnerConfig {
     /// Parallel environments. Reference 6144 on a GPU; CPU profile 256.
     /// Range [1, 65536].
     pub num_envs: usize,
-    /// Simulation threads (and libtorch threads). Range [1, 1024].
+    /// Simulation threads (and libtorch threads). Range [1, 256].
     pub num_threads: usize,
     /// Steps per environment per iteration (reference 24). Range [1, 10000].
     pub steps_per_env: usize,
@@ -112,7 +112,7 @@ pub struct RunnerConfig {
     /// Episodes averaged in the logged episode statistics (rsl_rl keeps 100).
     /// Range [1, 100000].
     pub episode_window: usize,
-    /// Compute device: `auto` (CUDA when present), `cpu` or `cuda`.
+    /// Compute device: `auto` (CUDA when present), `cpu`, `cuda` or `cuda:N`.
     pub device: String,
     /// Show the progress bar (also off when stderr is not a terminal).
     pub progress: bool,
@@ -175,14 +175,29 @@ impl Default for TasksConfig {
 
 /// The device `name` (`auto`, `cpu`, `cuda`) of `runner.device` stands for.
 pub fn device(name: &str) -> Result<Device> {
+    let no_cuda = |what: &str| {
+        TrainError::config(
+            "runner.device",
+            format!(
+                "`{what}` was asked for, but libtorch sees {} CUDA device(s) (for CUDA, install \
+                 the full libtorch: TACL_TORCH_FULL=1 make setup)",
+                tch::Cuda::device_count()
+            ),
+        )
+    };
     match name {
         "cpu" => Ok(Device::Cpu),
+        "auto" => Ok(Device::cuda_if_available()),
         "cuda" if tch::Cuda::is_available() => Ok(Device::Cuda(0)),
-        "cuda" => Err(TrainError::config(
-            "runner.device",
-            "`cuda` was asked for, but libtorch sees no CUDA device (install the full libtorch: TACL_TORCH_FULL=1 make setup)",
-        )),
-        _ => Ok(Device::cuda_if_available()),
+        "cuda" => Err(no_cuda(name)),
+        _ => match name.strip_prefix("cuda:").map(str::parse::<usize>) {
+            Some(Ok(i)) if (i as i64) < tch::Cuda::device_count() => Ok(Device::Cuda(i)),
+            Some(Ok(_)) => Err(no_cuda(name)),
+            _ => Err(TrainError::config(
+                "runner.device",
+                format!("`{name}` is not one of auto, cpu, cuda, cuda:N"),
+            )),
+        },
     }
 }
 
@@ -239,8 +254,8 @@ impl TrainConfig {
         )?;
         check(
             "runner.num_threads",
-            (1..=1024).contains(&r.num_threads),
-            "[1, 1024]",
+            (1..=tacl_sim::MAX_THREADS).contains(&r.num_threads),
+            "[1, 256]",
             r.num_threads,
         )?;
         check(
@@ -281,8 +296,9 @@ impl TrainConfig {
         )?;
         check(
             "runner.device",
-            ["auto", "cpu", "cuda"].contains(&r.device.as_str()),
-            "{auto, cpu, cuda}",
+            ["auto", "cpu", "cuda"].contains(&r.device.as_str())
+                || (r.device.strip_prefix("cuda:")).is_some_and(|n| n.parse::<u8>().is_ok()),
+            "{auto, cpu, cuda, cuda:N}",
             &r.device,
         )?;
         let batch = r.num_envs * r.steps_per_env;
@@ -349,9 +365,10 @@ impl TrainConfig {
         self.env
             .validate()
             .map_err(|e| TrainError::config("env", e))?;
-        self.ppo
+        self.ppo.validate().map_err(|e| learner_field("ppo", e))?;
+        self.policy
             .validate()
-            .map_err(|e| TrainError::config("ppo", e))?;
+            .map_err(|e| learner_field("policy", e))?;
         self.curriculum
             .validate()
             .map_err(|e| TrainError::config("curriculum", e))?;
@@ -376,6 +393,22 @@ impl TrainConfig {
     }
 }
 
+/// A learner's range error as a configuration error naming the field under
+/// its table `table`.
+fn learner_field(table: &str, e: tacl_learn::LearnError) -> TrainError {
+    match e {
+        tacl_learn::LearnError::Config { field, reason } => TrainError::config(
+            &if field.starts_with(&format!("{table}.")) {
+                field
+            } else {
+                format!("{table}.{field}")
+            },
+            reason,
+        ),
+        e => TrainError::config(table, e),
+    }
+}
+
 /// Where a TOML error is: the dotted key whose line it is on (the last
 /// `[table]` above it and the key before `=`) with line and column, so that an
 /// error names the field as a range error does.
@@ -389,7 +422,9 @@ pub fn toml_location(text: &str, e: &toml::de::Error) -> String {
     let column = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
     let mut table = String::new();
     let mut key = None;
-    for l in before.lines().chain(text[at..].lines().take(1)) {
+    // The lines up to the end of the one the error is on, whole.
+    let end = text[at..].find('\n').map_or(text.len(), |i| at + i);
+    for l in text[..end].lines() {
         let l = l.trim();
         if let Some(t) = l.strip_prefix('[').and_then(|t| t.split(']').next()) {
             table = t.trim_matches(['[', ' ']).to_string();

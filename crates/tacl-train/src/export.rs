@@ -33,26 +33,72 @@ pub fn load_run(run_dir: &Path, iteration: Option<u64>) -> Result<LoadedRun> {
     }
     let config = TrainConfig::load(&cfg_path)?;
     let ckpts = Checkpoints::new(run_dir);
-    let checkpoint = match iteration {
-        Some(i) => ckpts.at(i)?,
-        None => {
-            ckpts
-                .latest()
-                .ok_or_else(|| TrainError::Checkpoint {
-                    path: ckpts.dir().to_path_buf(),
-                    reason: "the run has no complete checkpoint yet".into(),
-                })?
-                .1
-        }
-    };
-    let state = Checkpoints::read_state(&checkpoint)?;
     let mut ppo = crate::policy::new_learner(&config, Device::Cpu)?;
-    ppo.load_weights(&checkpoint.join("policy.safetensors"))?;
-    Ok(LoadedRun {
-        config,
-        ppo,
-        iteration: state.iteration,
-        checkpoint,
+    let load = |dir: &Path, ppo: &mut Ppo| -> Result<u64> {
+        let state = Checkpoints::read_state(dir)?;
+        ppo.load_weights(&dir.join("policy.safetensors"))?;
+        Ok(state.iteration)
+    };
+    if let Some(i) = iteration {
+        let dir = ckpts.at(i)?;
+        let it = load(&dir, &mut ppo).map_err(|e| {
+            let others: Vec<u64> = ckpts
+                .list()
+                .iter()
+                .map(|c| c.0)
+                .filter(|&c| c != i)
+                .collect();
+            let hint = if others.is_empty() {
+                "the run has no other checkpoint".to_string()
+            } else {
+                format!("the run's other checkpoints: {others:?} (pass --checkpoint N)")
+            };
+            TrainError::Checkpoint {
+                path: dir.clone(),
+                reason: format!("{e}; {hint}"),
+            }
+        })?;
+        return Ok(LoadedRun {
+            config,
+            ppo,
+            iteration: it,
+            checkpoint: dir,
+        });
+    }
+    // The newest checkpoint that loads; newer ones that do not are named.
+    let mut bad: Vec<(PathBuf, String)> = Vec::new();
+    for (_, dir) in ckpts.list().into_iter().rev() {
+        match load(&dir, &mut ppo) {
+            Ok(it) => {
+                for (p, e) in &bad {
+                    eprintln!("warning: skipping checkpoint {}: {e}", p.display());
+                }
+                if !bad.is_empty() {
+                    eprintln!(
+                        "warning: using the newest checkpoint that loads, {}",
+                        dir.display()
+                    );
+                }
+                return Ok(LoadedRun {
+                    config,
+                    ppo,
+                    iteration: it,
+                    checkpoint: dir,
+                });
+            }
+            Err(e) => bad.push((dir, e.to_string())),
+        }
+    }
+    Err(TrainError::Checkpoint {
+        path: ckpts.dir().to_path_buf(),
+        reason: if bad.is_empty() {
+            "the run has no complete checkpoint yet".into()
+        } else {
+            format!(
+                "no checkpoint loads ({})",
+                crate::checkpoint::describe(&bad)
+            )
+        },
     })
 }
 

@@ -65,3 +65,61 @@ pub fn prepare_run_dir(cfg: Option<&TrainConfig>, out: &Path, resume: bool) -> R
     )?;
     Ok(cfg.clone())
 }
+
+/// Undoes a start that failed: created armed for a new run, it records what
+/// the folder held; dropped while still armed (an error or a panic before
+/// the run's first checkpoint), it removes what the start added, the folder
+/// itself when the start made it. So a corrected rerun finds the folder as
+/// it was.
+pub struct StartGuard {
+    dir: std::path::PathBuf,
+    armed: bool,
+    existed: bool,
+    before: std::collections::BTreeSet<std::ffi::OsString>,
+}
+
+impl StartGuard {
+    /// Records `dir`; `armed` false (a resume) makes the guard do nothing.
+    pub fn new(dir: &Path, armed: bool) -> Self {
+        let existed = dir.exists();
+        let before = std::fs::read_dir(dir)
+            .into_iter()
+            .flatten()
+            .flatten()
+            .map(|e| e.file_name())
+            .collect();
+        Self {
+            dir: dir.to_path_buf(),
+            armed,
+            existed,
+            before,
+        }
+    }
+
+    /// The start went through: keep everything.
+    pub fn disarm(&mut self) {
+        self.armed = false;
+    }
+}
+
+impl Drop for StartGuard {
+    fn drop(&mut self) {
+        if !self.armed {
+            return;
+        }
+        if !self.existed {
+            let _ = std::fs::remove_dir_all(&self.dir);
+            return;
+        }
+        for e in std::fs::read_dir(&self.dir).into_iter().flatten().flatten() {
+            if !self.before.contains(&e.file_name()) {
+                let p = e.path();
+                let _ = if p.is_dir() {
+                    std::fs::remove_dir_all(&p)
+                } else {
+                    std::fs::remove_file(&p)
+                };
+            }
+        }
+    }
+}

@@ -21,7 +21,7 @@ use crate::error::{Result, TrainError};
 use crate::logger::Logger;
 use crate::metrics::{EpisodeStat, MetricsRecord, PerfMetrics, RolloutMetrics, mean};
 use crate::policy::{new_learner, obs_layout};
-use crate::run_dir::prepare_run_dir;
+use crate::run_dir::{StartGuard, prepare_run_dir};
 use crate::seeds::{self, derive_seed};
 use crate::tasks::TrainingTasks;
 use crate::terrain::{Terrain, load_terrain};
@@ -92,6 +92,10 @@ pub fn train_with(
     opts: &TrainOptions,
     make_tasks: &mut TaskFactory,
 ) -> Result<TrainSummary> {
+    if let Some(c) = cfg {
+        c.validate()?;
+    }
+    let mut guard = StartGuard::new(out, !opts.resume);
     let cfg = prepare_run_dir(cfg, out, opts.resume)?;
     let r = &cfg.runner;
     let dev = crate::config::device(&r.device)?;
@@ -118,25 +122,16 @@ pub fn train_with(
         method: tasks.method(),
         ..Default::default()
     };
-    let resuming = opts.resume && ckpts.latest().is_some();
-    if !resuming && let Some(p) = &r.init_policy {
+    let resumed = if opts.resume {
+        resume(&ckpts, r.save_interval, &mut ppo, tasks.as_mut(), out)?
+    } else {
+        None
+    };
+    if let Some(s) = resumed {
+        state = s;
+    } else if let Some(p) = &r.init_policy {
         ppo.load_weights(p)?;
         eprintln!("initial policy from {}", p.display());
-    }
-    if opts.resume
-        && let Some((_, dir)) = ckpts.latest()
-    {
-        state = Checkpoints::read_state(&dir)?;
-        ppo.load_weights(&dir.join("policy.safetensors"))?;
-        ppo.load_optimizer(&dir.join("optimizer.safetensors"))?;
-        tasks.load(&dir.join("tasks"))?;
-        eprintln!(
-            "resuming {} from {} ({} iterations, {} env steps)",
-            out.display(),
-            dir.display(),
-            state.iteration,
-            state.env_steps
-        );
     }
     let mut logger = Logger::open(out, opts.resume.then_some(state.iteration))?;
     let mut window: VecDeque<EpisodeStat> = state.episodes.iter().cloned().collect();
@@ -240,7 +235,7 @@ pub fn train_with(
         {
             state.episodes = window.iter().cloned().collect();
             logger.flush();
-            last_ckpt = ckpts.write(&state, r.keep_checkpoints, |dir| {
+            last_ckpt = ckpts.write(&state, r.keep_checkpoints, r.save_interval, |dir| {
                 ppo.vs
                     .save(dir.join("policy.safetensors"))
                     .map_err(|e| TrainError::io(&dir.join("policy.safetensors"), e))?;
@@ -253,8 +248,10 @@ pub fn train_with(
                 std::fs::create_dir_all(&tdir).map_err(|e| TrainError::io(&tdir, e))?;
                 tasks.save(&tdir)
             })?;
+            guard.disarm();
         }
     }
+    guard.disarm();
     logger.flush();
     if let Some(b) = bar {
         b.finish();
@@ -267,6 +264,71 @@ pub fn train_with(
         waypoint_completion: mean(window.iter().map(|e| e.waypoint_completion as f64))
             .unwrap_or(0.0),
     })
+}
+
+/// Loads the newest whole resume point of `ckpts` into `ppo` and `tasks`
+/// and returns its counters; `None` when there is none (the run starts over).
+/// A checkpoint that does not load is named in a warning and the one before
+/// it is tried; a newer checkpoint off the save interval is recomputed.
+fn resume(
+    ckpts: &Checkpoints,
+    save_interval: u64,
+    ppo: &mut tacl_learn::Ppo,
+    tasks: &mut dyn TrainingTasks,
+    out: &Path,
+) -> Result<Option<RunnerState>> {
+    let newest = ckpts.latest();
+    let mut bad = Vec::new();
+    for (it, dir) in ckpts.resume_points(save_interval) {
+        let loaded = Checkpoints::read_state(&dir).and_then(|state| {
+            ppo.load_weights(&dir.join("policy.safetensors"))?;
+            ppo.load_optimizer(&dir.join("optimizer.safetensors"))?;
+            tasks.load(&dir.join("tasks"))?;
+            Ok(state)
+        });
+        match loaded {
+            Ok(state) => {
+                eprintln!(
+                    "resuming {} from {} ({} iterations, {} env steps)",
+                    out.display(),
+                    dir.display(),
+                    state.iteration,
+                    state.env_steps
+                );
+                if let Some((n, _)) = newest.as_ref().filter(|(n, _)| *n > it) {
+                    eprintln!(
+                        "  (the newest checkpoint, after {n} iterations, is off the save interval of \
+                         {save_interval}: iterations {it}..{n} are recomputed, exactly as before)"
+                    );
+                }
+                return Ok(Some(state));
+            }
+            Err(e) => {
+                eprintln!(
+                    "warning: checkpoint {} does not load ({e}); trying the one before it",
+                    dir.display()
+                );
+                bad.push((dir, e.to_string()));
+            }
+        }
+    }
+    if !bad.is_empty() {
+        return Err(TrainError::Checkpoint {
+            path: ckpts.dir().to_path_buf(),
+            reason: format!(
+                "no checkpoint to resume from loads ({}); start a new run in another folder",
+                crate::checkpoint::describe(&bad)
+            ),
+        });
+    }
+    if let Some((n, _)) = newest {
+        eprintln!(
+            "resuming {}: no checkpoint on the save interval of {save_interval} yet; iterations \
+             0..{n} are recomputed, exactly as before",
+            out.display()
+        );
+    }
+    Ok(None)
 }
 
 /// Whether the test hook `TACL_ABORT_DURING_CHECKPOINT=<iteration>` asks to

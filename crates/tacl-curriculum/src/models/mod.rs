@@ -91,10 +91,18 @@ impl ModelConfig {
             ("epochs", (1..=10_000).contains(&self.epochs), "[1, 10^4]"),
             (
                 "lambda_h",
-                [self.lambda_h, self.lambda_m, self.lambda_kl]
-                    .iter()
-                    .all(|l| l.is_finite() && *l >= 0.0),
-                "finite, >= 0 (all three weights)",
+                self.lambda_h.is_finite() && self.lambda_h >= 0.0,
+                "finite, >= 0",
+            ),
+            (
+                "lambda_m",
+                self.lambda_m.is_finite() && self.lambda_m >= 0.0,
+                "finite, >= 0",
+            ),
+            (
+                "lambda_kl",
+                self.lambda_kl.is_finite() && self.lambda_kl >= 0.0,
+                "finite, >= 0",
             ),
         ];
         for (f, ok, range) in checks {

@@ -26,6 +26,7 @@ pub struct McmcConfig {
     /// Upper end beta of the target interval. Range (alpha, 1].
     pub beta: f32,
     /// Centre of the truncated Gaussian of targets ("moderate difficulty").
+    /// Range [0, 1].
     pub target_mean: f32,
     /// Its standard deviation. Range (0, 10].
     pub target_std: f32,
@@ -73,18 +74,23 @@ impl McmcConfig {
     /// Checks every field against its documented range.
     pub fn validate(&self) -> Result<()> {
         let bad = |f: &str, r: String| Err(config_err(&format!("sampler.{f}"), r));
-        if !(0.0..=1.0).contains(&self.alpha) || !(0.0..=1.0).contains(&self.beta) {
+        for (f, v) in [("alpha", self.alpha), ("beta", self.beta)] {
+            if !(0.0..=1.0).contains(&v) {
+                return bad(
+                    f,
+                    format!("{v} is outside [0, 1] (the target interval's bounds)"),
+                );
+            }
+        }
+        if !(0.0..=1.0).contains(&self.target_mean) {
             return bad(
-                "alpha",
-                format!(
-                    "target interval [{}, {}] must lie within [0, 1]",
-                    self.alpha, self.beta
-                ),
+                "target_mean",
+                format!("{} is outside the range [0, 1]", self.target_mean),
             );
         }
         if self.alpha >= self.beta {
             return bad(
-                "alpha",
+                "alpha and sampler.beta",
                 format!("alpha = {} must be below beta = {}", self.alpha, self.beta),
             );
         }

@@ -113,14 +113,9 @@ impl Ppo {
                 reason: "the observation has no privileged explicit part to estimate".into(),
             });
         }
+        policy.validate()?;
         let vs = nn::VarStore::new(device);
         let ac = ActorCritic::new(&vs.root(), layout, num_actions, policy);
-        if !(policy.actor_output_gain > 0.0 && policy.actor_output_gain <= 1.0) {
-            return Err(LearnError::Config {
-                field: "policy.actor_output_gain".into(),
-                reason: format!("{} is outside the range (0, 1]", policy.actor_output_gain),
-            });
-        }
         if policy.actor_output_gain != 1.0 {
             let last = format!("actor.backbone.{}.", policy.actor_hidden.len());
             tch::no_grad(|| {
@@ -484,10 +479,12 @@ impl Ppo {
             path: path.display().to_string(),
             reason,
         };
-        let tensors: std::collections::HashMap<String, Tensor> = Tensor::read_safetensors(path)
-            .map_err(|e| bad(e.to_string()))?
-            .into_iter()
-            .collect();
+        let tensors = read_tensors(path).map_err(bad)?;
+        let mut names: Vec<&String> = tensors.keys().collect();
+        names.sort();
+        for name in names {
+            check_finite(name, &tensors[name]).map_err(bad)?;
+        }
         self.opt.load_state("main", &tensors).map_err(bad)?;
         if let Some(o) = &mut self.est_opt {
             o.load_state("estimator", &tensors).map_err(bad)?;
@@ -508,11 +505,69 @@ impl Ppo {
     /// Loads weights from a safetensors file, naming the file and the
     /// mismatch when the network has another shape.
     pub fn load_weights(&mut self, path: &std::path::Path) -> Result<()> {
-        self.vs.load(path).map_err(|e| LearnError::Checkpoint {
+        let bad = |reason: String| LearnError::Checkpoint {
             path: path.display().to_string(),
-            reason: e.to_string(),
-        })
+            reason,
+        };
+        let file = read_tensors(path).map_err(bad)?;
+        // Everything is checked before anything is copied: a file that is
+        // refused leaves the weights as they were.
+        let vars = self.vs.variables();
+        let mut names: Vec<&String> = vars.keys().collect();
+        names.sort();
+        for name in &names {
+            let want = vars[*name].size();
+            let t = file
+                .get(*name)
+                .ok_or_else(|| bad(format!("tensor `{name}` is missing")))?;
+            if t.size() != want {
+                return Err(bad(format!(
+                    "tensor `{name}` has shape {:?}, the configured network needs {want:?} \
+                     (a policy of another `[policy]` configuration?)",
+                    t.size()
+                )));
+            }
+            check_finite(name, t).map_err(bad)?;
+        }
+        tch::no_grad(|| {
+            for name in names {
+                let mut v = vars[name].shallow_clone();
+                v.copy_(&file[name]);
+            }
+        });
+        Ok(())
     }
+}
+
+/// The tensors of a safetensors file by name, with a reason in plain words
+/// when the file is missing, unreadable or not a safetensors file.
+fn read_tensors(
+    path: &std::path::Path,
+) -> std::result::Result<std::collections::HashMap<String, Tensor>, String> {
+    std::fs::File::open(path).map_err(|e| format!("cannot read it: {e}"))?;
+    let t = Tensor::read_safetensors(path).map_err(|e| {
+        let msg = crate::error::plain_torch(&e.to_string());
+        // tch repeats the path; keep what follows it.
+        let what = msg.rsplit(": ").next().unwrap_or(&msg).to_string();
+        format!("not a readable safetensors file ({what})")
+    })?;
+    Ok(t.into_iter().collect())
+}
+
+/// Refuses a tensor holding NaN or infinite values, by name.
+pub(crate) fn check_finite(name: &str, t: &Tensor) -> std::result::Result<(), String> {
+    if !t.is_floating_point() {
+        return Ok(());
+    }
+    let finite = t.isfinite();
+    let n_bad = finite.numel() as i64 - finite.sum(tch::Kind::Int64).int64_value(&[]);
+    if n_bad > 0 {
+        return Err(format!(
+            "tensor `{name}` holds {n_bad} NaN or infinite value(s) of {}",
+            t.numel()
+        ));
+    }
+    Ok(())
 }
 
 fn permutation(n: usize, rng: &mut ChaCha8Rng) -> Vec<i64> {

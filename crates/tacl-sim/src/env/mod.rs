@@ -64,9 +64,11 @@ impl VecEnv {
         seed: u64,
     ) -> Result<Self> {
         cfg.validate()?;
-        if num_envs == 0 || num_threads == 0 {
+        if num_envs == 0 || !(1..=crate::MAX_THREADS).contains(&num_threads) {
             return Err(SimError::Shape(format!(
-                "need at least one environment and one thread, got {num_envs} envs on {num_threads} threads"
+                "need at least one environment and 1 to {} threads, got {num_envs} envs on \
+                 {num_threads} threads",
+                crate::MAX_THREADS
             )));
         }
         let mut rng = ChaCha8Rng::seed_from_u64(seed);

@@ -108,8 +108,13 @@ impl MapAConfig {
                 );
             }
         }
-        if self.circle_radius_m[0] <= 0.0 || self.box_side_m[0] <= 0.0 {
-            return bad("circle_radius_m", "obstacle sizes must be positive".into());
+        for (field, [lo, _]) in [
+            ("circle_radius_m", self.circle_radius_m),
+            ("box_side_m", self.box_side_m),
+        ] {
+            if lo <= 0.0 {
+                return bad(field, format!("obstacle sizes must be positive, got {lo}"));
+            }
         }
         if !in_range(self.circle_fraction, 0.0, 1.0) {
             return bad(

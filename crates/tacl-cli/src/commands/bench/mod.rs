@@ -60,10 +60,11 @@ fn map_a_energy() -> Result<(Arc<HeightMap>, HardEnergy)> {
     Ok((map, energy))
 }
 
-/// Refuses a `--threads` list with a count outside [1, 1024].
+/// Refuses a `--threads` list with a count outside [1, 256].
 fn check_threads(threads: &[usize]) -> Result<()> {
-    if let Some(&t) = threads.iter().find(|&&t| !(1..=1024).contains(&t)) {
-        anyhow::bail!("--threads {t} is outside [1, 1024]");
+    let max = tacl_sim::MAX_THREADS;
+    if let Some(&t) = threads.iter().find(|&&t| !(1..=max).contains(&t)) {
+        anyhow::bail!("--threads {t} is outside [1, {max}]");
     }
     Ok(())
 }

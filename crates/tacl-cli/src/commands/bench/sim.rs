@@ -13,7 +13,7 @@ pub struct SimArgs {
     /// Environments.
     #[arg(long, default_value_t = 64)]
     envs: usize,
-    /// Thread counts (comma-separated), each run in turn. Range [1, 1024].
+    /// Thread counts (comma-separated), each run in turn. Range [1, 256].
     #[arg(long, value_delimiter = ',', default_value = "1")]
     threads: Vec<usize>,
     /// Seconds of environment stepping to measure (the bare loop replays them).

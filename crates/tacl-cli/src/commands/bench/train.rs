@@ -31,7 +31,7 @@ pub struct TrainArgs {
     #[arg(long, default_value_t = 3)]
     repeats: usize,
     /// Thread counts to run (comma-separated; each overrides
-    /// runner.num_threads); the run's own when left out. Range [1, 1024].
+    /// runner.num_threads); the run's own when left out. Range [1, 256].
     #[arg(long, value_delimiter = ',')]
     threads: Vec<usize>,
     /// Override runner.device (cpu, cuda, cuda:N).

@@ -1,0 +1,194 @@
+//! Resumption from any checkpoint: a run stopped off the save interval (by
+//! an iteration limit or by its wall-time budget) resumes to the
+//! uninterrupted run's logs and weights; a corrupt newest checkpoint is
+//! named and the one before it used; non-finite weights are refused by
+//! tensor; a start that fails leaves no folder behind.
+
+use std::path::Path;
+
+use tacl_learn::tch::{Kind, Tensor};
+use tacl_train::{TrainConfig, TrainOptions, train};
+
+/// 8 environments on one thread, small networks, a flat 8 m map, a
+/// checkpoint every 2 iterations.
+fn tiny() -> TrainConfig {
+    toml::from_str(
+        r#"
+        seed = 11
+        [map]
+        preset = "flat"
+        flat_size_m = [8.0, 8.0]
+        [runner]
+        num_envs = 8
+        num_threads = 1
+        steps_per_env = 8
+        max_iterations = 6
+        save_interval = 2
+        keep_checkpoints = 0
+        progress = false
+        [tasks.sampler]
+        num_waypoints = 3
+        [env.episode]
+        episode_length_s = 0.4
+        [policy]
+        actor_hidden = [32, 32]
+        critic_hidden = [32, 32]
+        scan_encoder = [16, 8]
+        priv_encoder = [16, 8]
+        estimator_hidden = [16]
+        [ppo]
+        mini_batches = 2
+        learning_epochs = 2
+        "#,
+    )
+    .unwrap()
+}
+
+/// libtorch's generator is global to the process: runs take turns.
+static TORCH: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// The logged lines without their timings.
+fn logs(dir: &Path) -> Vec<serde_json::Value> {
+    std::fs::read_to_string(dir.join("metrics.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| {
+            let mut v: serde_json::Value = serde_json::from_str(l).unwrap();
+            let o = v.as_object_mut().unwrap();
+            o.remove("wall_s");
+            o.remove("perf");
+            v
+        })
+        .collect()
+}
+
+fn weights(dir: &Path, it: u64) -> Vec<u8> {
+    std::fs::read(dir.join(format!("checkpoints/ckpt_{it:08}/policy.safetensors"))).unwrap()
+}
+
+fn run(cfg: Option<&TrainConfig>, out: &Path, resume: bool) -> tacl_train::Result<u64> {
+    let opts = TrainOptions {
+        resume,
+        ..Default::default()
+    };
+    train(cfg, out, &opts).map(|s| s.iterations)
+}
+
+#[test]
+fn a_run_stopped_off_the_save_interval_resumes_exactly() {
+    let _turn = TORCH.lock().unwrap_or_else(|e| e.into_inner());
+    tacl_learn::tch::set_num_threads(1);
+    let root = tempfile::tempdir().unwrap();
+    let cfg = tiny();
+    let full = root.path().join("full");
+    assert_eq!(run(Some(&cfg), &full, false).unwrap(), 6);
+
+    // Stopped by an iteration limit at 3 (the save interval is 2): the
+    // stop writes a checkpoint at 3, for evaluation; the resume continues.
+    let by_it = root.path().join("by-iterations");
+    let mut short = cfg.clone();
+    short.runner.max_iterations = 3;
+    assert_eq!(run(Some(&short), &by_it, false).unwrap(), 3);
+    assert!(by_it.join("checkpoints/ckpt_00000003/state.json").is_file());
+    assert_eq!(run(Some(&cfg), &by_it, true).unwrap(), 6);
+
+    // Stopped by the wall-time budget after the first iteration.
+    let by_wall = root.path().join("by-wall-time");
+    let mut brief = cfg.clone();
+    brief.runner.max_wall_s = 1e-9;
+    assert_eq!(run(Some(&brief), &by_wall, false).unwrap(), 1);
+    assert_eq!(run(Some(&cfg), &by_wall, true).unwrap(), 6);
+
+    let want = logs(&full);
+    assert_eq!(want.len(), 6);
+    for dir in [&by_it, &by_wall] {
+        let got = logs(dir);
+        assert_eq!(got.len(), 6, "{}: one line per iteration", dir.display());
+        for (i, (a, b)) in want.iter().zip(&got).enumerate() {
+            assert_eq!(a, b, "{}: iteration {} differs", dir.display(), i + 1);
+        }
+        assert!(weights(&full, 6) == weights(dir, 6), "{}", dir.display());
+    }
+}
+
+#[test]
+fn a_corrupt_newest_checkpoint_is_named_and_the_one_before_it_is_used() {
+    let _turn = TORCH.lock().unwrap_or_else(|e| e.into_inner());
+    tacl_learn::tch::set_num_threads(1);
+    let root = tempfile::tempdir().unwrap();
+    let cfg = tiny();
+    let full = root.path().join("full");
+    run(Some(&cfg), &full, false).unwrap();
+    let b = root.path().join("b");
+    let mut four = cfg.clone();
+    four.runner.max_iterations = 4;
+    run(Some(&four), &b, false).unwrap();
+    let bad = b.join("checkpoints/ckpt_00000004/policy.safetensors");
+    std::fs::write(&bad, b"not a safetensors file").unwrap();
+
+    // Evaluation and export take the newest checkpoint that loads...
+    let loaded = tacl_train::export::load_run(&b, None).unwrap();
+    assert_eq!(loaded.iteration, 2);
+    // ... and the corrupt one, asked for by number, is refused naming the
+    // file and the other checkpoints.
+    let e = tacl_train::export::load_run(&b, Some(4))
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("ckpt_00000004") && e.contains("[2]"), "{e}");
+
+    // The resume goes on from 2 and ends as the uninterrupted run.
+    assert_eq!(run(Some(&cfg), &b, true).unwrap(), 6);
+    assert!(weights(&full, 6) == weights(&b, 6));
+    assert_eq!(logs(&full), logs(&b));
+}
+
+#[test]
+fn non_finite_weights_are_refused_by_tensor_and_a_failed_start_leaves_nothing() {
+    let _turn = TORCH.lock().unwrap_or_else(|e| e.into_inner());
+    tacl_learn::tch::set_num_threads(1);
+    let root = tempfile::tempdir().unwrap();
+    let mut cfg = tiny();
+    cfg.runner.max_iterations = 2;
+    let a = root.path().join("a");
+    run(Some(&cfg), &a, false).unwrap();
+
+    // A NaN in one tensor of the checkpoint's policy.
+    let p = a.join("checkpoints/ckpt_00000002/policy.safetensors");
+    let mut tensors = Tensor::read_safetensors(&p).unwrap();
+    tensors.sort_by(|x, y| x.0.cmp(&y.0));
+    let name = tensors[0].0.clone();
+    let t = &tensors[0].1;
+    let poisoned = t.ones_like().to_kind(Kind::Float) * f64::NAN;
+    tensors[0].1 = poisoned.to_kind(t.kind());
+    let nan_file = root.path().join("nan.safetensors");
+    Tensor::write_safetensors(&tensors, &nan_file).unwrap();
+    std::fs::copy(&nan_file, &p).unwrap();
+    let e = tacl_train::export::load_run(&a, Some(2))
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains(&name) && e.contains("NaN"), "{e}");
+
+    // As the initial policy of a new run: refused, and the new run's
+    // folder is gone again (a corrected rerun is not refused).
+    let b = root.path().join("b");
+    let mut with_init = cfg.clone();
+    with_init.runner.init_policy = Some(nan_file);
+    let e = run(Some(&with_init), &b, false).err().unwrap().to_string();
+    assert!(e.contains(&name), "{e}");
+    assert!(!b.exists(), "a failed start left {}", b.display());
+
+    // A folder that existed keeps what it held, and only that.
+    std::fs::create_dir_all(&b).unwrap();
+    std::fs::write(b.join("notes.txt"), "mine").unwrap();
+    let mut no_cuda = cfg.clone();
+    no_cuda.runner.device = "cuda:7".into();
+    assert!(run(Some(&no_cuda), &b, false).is_err());
+    let left: Vec<_> = std::fs::read_dir(&b)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(left, ["notes.txt"]);
+    assert_eq!(run(Some(&cfg), &b, false).unwrap(), 2);
+}
