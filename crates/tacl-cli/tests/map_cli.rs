@@ -103,6 +103,10 @@ fn map_a_preset_writes_every_file() {
         "{text}"
     );
     assert!(out.join("heightmap-preview.png").is_file());
+    // The folder itself, as `train` takes it.
+    let o = tacl(&["map", "--input", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("640 x 320 samples"));
 }
 
 #[test]
@@ -201,11 +205,23 @@ fn bad_height_map_files_are_rejected_with_file_and_problem() {
     let e = fails(&["map", "--input", &s("bad.png")]);
     assert!(e.contains("bad.png") && e.contains("corrupt PNG"), "{e}");
 
-    // Colour PNG.
+    // A colour PNG is taken as MuJoCo takes it (its red channel).
     image::RgbImage::new(8, 8).save(p("rgb.png")).unwrap();
     std::fs::write(p("rgb.json"), sidecar).unwrap();
-    let e = fails(&["map", "--input", &s("rgb.png")]);
-    assert!(e.contains("rgb.png") && e.contains("grayscale"), "{e}");
+    let ok = tempfile::tempdir().unwrap();
+    let o = tacl(&[
+        "map",
+        "--input",
+        &s("rgb.png"),
+        "--out",
+        ok.path().to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let e = fails(&["map", "--input", &s("rgb.png"), "--preview-px", "0"]);
+    assert!(
+        e.contains("--preview-px") && e.contains("[16, 20000]"),
+        "{e}"
+    );
 
     // Sidecar missing, missing a field, out of range, unknown field.
     image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::new(8, 8)

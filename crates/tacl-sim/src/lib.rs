@@ -17,6 +17,7 @@ pub mod config;
 pub mod env;
 pub mod error;
 pub mod math;
+pub mod mjcf_terrain;
 pub mod rewards;
 pub mod robot;
 pub mod task;

@@ -1,8 +1,11 @@
 //! Height-map files: 16-bit grayscale PNG and NumPy `.npy` (f32, f64 or i16),
 //! each with a JSON sidecar that gives the grid.
 //!
-//! * Array layout in both formats: rows are y (row 0 = smallest y), columns are
-//!   x, as in [`HeightMap`] and MuJoCo height fields.
+//! * Array layout: columns are x; in `.npy`, row 0 is the smallest y, as in
+//!   [`HeightMap`] and MuJoCo's `hfield_data`; in a PNG, the image's top row
+//!   is the largest y, as MuJoCo places a height-field PNG (an image viewed
+//!   the usual way is the map seen from above, +x right, +y up).
+//! * Colour PNGs are read as MuJoCo reads them: the red channel.
 //! * Integer files (PNG, i16 `.npy`) hold units: `height_m = offset_m +
 //!   vertical_scale_m * value`, the int16 x vertical-scale convention of
 //!   legged_gym (0.005 m) and MuJoCo with an explicit offset, since PNG values are
@@ -244,8 +247,9 @@ pub fn load(path: &Path) -> Result<HeightMap> {
     }
 }
 
-/// Loads a 16-bit (or 8-bit) grayscale PNG; needs `vertical_scale_m` and
-/// `offset_m` in the sidecar.
+/// Loads a 16-bit or 8-bit PNG (grey, or the red channel of a colour one, as
+/// MuJoCo reads it); the top image row is the largest y. Needs
+/// `vertical_scale_m` and `offset_m` in the sidecar.
 pub fn load_png(path: &Path) -> Result<HeightMap> {
     let sidecar_file = sidecar_path(path);
     let sidecar = read_sidecar(&sidecar_file)?;
@@ -261,27 +265,33 @@ pub fn load_png(path: &Path) -> Result<HeightMap> {
         .decode()
         .map_err(|e| TerrainError::format(path, format!("corrupt PNG: {e}")))?;
     let (w, h) = (img.width() as usize, img.height() as usize);
-    let heights: Vec<f32> = match img {
-        image::DynamicImage::ImageLuma16(buf) => buf
-            .into_raw()
-            .into_iter()
-            .map(|v| from_units(off, vs, v as f64))
-            .collect(),
-        image::DynamicImage::ImageLuma8(buf) => buf
-            .into_raw()
-            .into_iter()
-            .map(|v| from_units(off, vs, v as f64))
-            .collect(),
+    use image::DynamicImage as D;
+    let units: Vec<u16> = match img {
+        D::ImageLuma16(b) => b.into_raw(),
+        D::ImageLuma8(b) => b.into_raw().into_iter().map(u16::from).collect(),
+        D::ImageLumaA16(b) => b.pixels().map(|p| p.0[0]).collect(),
+        D::ImageLumaA8(b) => b.pixels().map(|p| u16::from(p.0[0])).collect(),
+        D::ImageRgb16(b) => b.pixels().map(|p| p.0[0]).collect(),
+        D::ImageRgba16(b) => b.pixels().map(|p| p.0[0]).collect(),
+        D::ImageRgb8(b) => b.pixels().map(|p| u16::from(p.0[0])).collect(),
+        D::ImageRgba8(b) => b.pixels().map(|p| u16::from(p.0[0])).collect(),
         other => {
             return Err(TerrainError::format(
                 path,
                 format!(
-                    "unsupported PNG colour type {:?}: expected 16-bit (or 8-bit) grayscale",
+                    "unsupported PNG colour type {:?}: expected 8- or 16-bit grey or colour",
                     other.color()
                 ),
             ));
         }
     };
+    // Image row r is grid row h - 1 - r.
+    let heights: Vec<f32> = units
+        .chunks_exact(w)
+        .rev()
+        .flatten()
+        .map(|&v| from_units(off, vs, v as f64))
+        .collect();
     map_from_sidecar(path, &sidecar, w, h, heights)
 }
 
@@ -300,7 +310,13 @@ pub fn save_png16(map: &HeightMap, path: &Path, vertical_scale_m: f64) -> Result
             ),
         ));
     }
-    let raw: Vec<u16> = units.iter().map(|&u| (u - min) as u16).collect();
+    // The top image row is the largest y.
+    let raw: Vec<u16> = units
+        .chunks_exact(map.nx())
+        .rev()
+        .flatten()
+        .map(|&u| (u - min) as u16)
+        .collect();
     let buf = image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_raw(
         map.nx() as u32,
         map.ny() as u32,

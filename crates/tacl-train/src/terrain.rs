@@ -39,6 +39,31 @@ struct MapAFile {
     obstacles: Vec<MapAObstacle>,
 }
 
+/// Reads a height map from a map folder (its `heightmap.png` or
+/// `heightmap.npy`, as `tacl map` writes it), a `.png` or `.npy` file with
+/// its sidecar, or an MJCF scene (`.xml`) with one height-field geom.
+pub fn load_heightmap(path: &std::path::Path) -> Result<HeightMap> {
+    let file = if path.is_dir() {
+        ["heightmap.png", "heightmap.npy"]
+            .iter()
+            .map(|f| path.join(f))
+            .find(|p| p.is_file())
+            .ok_or_else(|| {
+                TrainError::io(path, "no heightmap.png or heightmap.npy in this folder")
+            })?
+    } else {
+        path.to_path_buf()
+    };
+    let is_xml = file
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("xml") || e.eq_ignore_ascii_case("mjcf"));
+    if is_xml {
+        Ok(tacl_sim::mjcf_terrain::heightmap_from_mjcf(&file)?)
+    } else {
+        Ok(tacl_terrain::io::load(&file)?)
+    }
+}
+
 /// Builds or reads the map of `cfg`.
 pub fn load_terrain(cfg: &TrainConfig) -> Result<Terrain> {
     use tacl_terrain::generate::{hcl, map_a};
@@ -47,17 +72,6 @@ pub fn load_terrain(cfg: &TrainConfig) -> Result<Terrain> {
     let mut obstacles = None;
     let (map, dir) = match &m.dir {
         Some(d) => {
-            let file = if d.is_dir() {
-                ["heightmap.png", "heightmap.npy"]
-                    .iter()
-                    .map(|f| d.join(f))
-                    .find(|p| p.is_file())
-                    .ok_or_else(|| {
-                        TrainError::io(d, "no heightmap.png or heightmap.npy in this folder")
-                    })?
-            } else {
-                d.clone()
-            };
             let dir = d.is_dir().then(|| d.clone());
             if let Some(text) = dir
                 .as_ref()
@@ -70,7 +84,7 @@ pub fn load_terrain(cfg: &TrainConfig) -> Result<Terrain> {
                     .ok()
                     .map(|f| f.obstacles);
             }
-            (tacl_terrain::io::load(&file)?, dir)
+            (load_heightmap(d)?, dir)
         }
         None => match m.preset.as_str() {
             "flat" => {

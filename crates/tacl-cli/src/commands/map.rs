@@ -27,14 +27,15 @@ pub struct MapArgs {
     /// [traversability]); defaults are the references'.
     #[arg(long)]
     pub config: Option<PathBuf>,
-    /// A height map of your own (.png with sidecar, or .npy with sidecar) to inspect.
+    /// A height map of your own to inspect: .png or .npy with its sidecar, a
+    /// folder `tacl map` wrote, or an MJCF scene (.xml) with one height field.
     #[arg(long, conflicts_with_all = ["seed", "config"])]
     pub input: Option<PathBuf>,
     /// Output folder. With --preset: required. With --input: where preview.png
     /// goes (default: `<input stem>-preview.png` beside the input).
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Longest side of preview.png, pixels.
+    /// Longest side of preview.png, pixels. Range [16, 20000].
     #[arg(long, default_value_t = 2000)]
     pub preview_px: u32,
 }
@@ -255,8 +256,13 @@ pub fn generate_preset(
 
 /// Runs `tacl map`.
 pub fn run(args: &MapArgs) -> Result<()> {
+    anyhow::ensure!(
+        (16..=20_000).contains(&args.preview_px),
+        "--preview-px {} is outside the range [16, 20000]",
+        args.preview_px
+    );
     if let Some(input) = &args.input {
-        let map = io::load(input)?;
+        let map = tacl_train::terrain::load_heightmap(input)?;
         let layers = TerrainLayers::compute(&map, &TraversabilityConfig::default())?;
         let preview_path = match &args.out {
             Some(dir) => {
