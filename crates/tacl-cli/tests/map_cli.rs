@@ -306,6 +306,29 @@ fn bad_height_map_files_are_rejected_with_file_and_problem() {
         e.contains("n.npy") && e.contains("unsupported dtype"),
         "{e}"
     );
+    // Trailing bytes after the data; scale fields on a float array; a
+    // sidecar that is not an object.
+    write_npy_f32(&p("n.npy"), &[3, 4], &[0.0; 12]);
+    let mut full = std::fs::read(p("n.npy")).unwrap();
+    full.extend_from_slice(&[0u8; 8]);
+    std::fs::write(p("n.npy"), &full).unwrap();
+    let e = fails(&["map", "--input", &s("n.npy")]);
+    assert!(e.contains("n.npy") && e.contains("8 bytes after"), "{e}");
+    write_npy_f32(&p("n.npy"), &[3, 4], &[0.0; 12]);
+    std::fs::write(
+        p("n.json"),
+        r#"{"cell_size_m": 0.05, "vertical_scale_m": 0.005}"#,
+    )
+    .unwrap();
+    let e = fails(&["map", "--input", &s("n.npy")]);
+    assert!(
+        e.contains("n.json") && e.contains("integer files only"),
+        "{e}"
+    );
+    std::fs::write(p("n.json"), "[0.05, 0, 0]").unwrap();
+    let e = fails(&["map", "--input", &s("n.npy")]);
+    assert!(e.contains("n.json") && e.contains("JSON object"), "{e}");
+    std::fs::write(p("n.json"), r#"{"cell_size_m": 0.05}"#).unwrap();
     // A truncated data section.
     write_npy_f32(&p("n.npy"), &[3, 4], &[0.0; 12]);
     let full = std::fs::read(p("n.npy")).unwrap();

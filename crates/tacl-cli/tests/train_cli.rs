@@ -345,6 +345,14 @@ fn descriptors_are_written_as_pngs_and_bad_trajectory_files_are_refused() {
             r#"{"trajectories": [{"id": 1, "waypoints_m": [[2.0, 2.0], [1e999, 2.0]]}]}"#,
             "t.json",
         ),
+        (
+            r#"{"trajectories": [{"id": 1, "waypoints_m": [[2.0, 2.0], [3.0, 2.0]]}, {"id": 1, "waypoints_m": [[2.0, 2.0], [2.0, 3.0]]}]}"#,
+            "the same id 1",
+        ),
+        (
+            r#"{"trajectories": [{"id": 1, "waypoints_m": [[2.0, 2.0], [300.0, 2.0]]}]}"#,
+            "waypoint 1 (300, 2) m is off the map",
+        ),
     ] {
         std::fs::write(&traj, body).unwrap();
         let o = tacl(

@@ -399,7 +399,11 @@ impl EnvConfig {
         })?;
         let cfg: Self = toml::from_str(&text).map_err(|e| SimError::File {
             path: path.to_path_buf(),
-            reason: e.message().to_string(),
+            reason: format!(
+                "{}: {}",
+                tacl_terrain::io::toml_location(&text, &e),
+                e.message()
+            ),
         })?;
         cfg.validate()?;
         Ok(cfg)

@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 use crate::{Result, TaskError, Trajectory};
 
 #[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
 struct FileItem {
     #[serde(default)]
     id: Option<u64>,
@@ -17,12 +18,41 @@ struct FileItem {
     waypoints_m: Vec<[f32; 2]>,
     #[serde(default)]
     level: Option<u32>,
+    // What map-hcl's `trajectories.json` also says of a lane: read past, so
+    // that the file loads as is; any other field is an error.
+    #[serde(default, rename = "family")]
+    _family: serde::de::IgnoredAny,
+    #[serde(default, rename = "instance")]
+    _instance: serde::de::IgnoredAny,
+    #[serde(default, rename = "column")]
+    _column: serde::de::IgnoredAny,
+    #[serde(default, rename = "goal_shift_m")]
+    _goal_shift_m: serde::de::IgnoredAny,
+    #[serde(default, rename = "sub_terrain_origin_m")]
+    _sub_terrain_origin_m: serde::de::IgnoredAny,
+    #[serde(default, rename = "obstacles")]
+    _obstacles: serde::de::IgnoredAny,
 }
 
+/// The file: `trajectories`, and what map-hcl's file says of the map
+/// (`preset`, `seed`, `config`, `sub_terrain_size_m`), read past.
 #[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
 struct File {
     trajectories: Vec<FileItem>,
+    #[serde(default, rename = "preset")]
+    _preset: serde::de::IgnoredAny,
+    #[serde(default, rename = "seed")]
+    _seed: serde::de::IgnoredAny,
+    #[serde(default, rename = "config")]
+    _config: serde::de::IgnoredAny,
+    #[serde(default, rename = "sub_terrain_size_m")]
+    _sub_terrain_size_m: serde::de::IgnoredAny,
 }
+
+/// Shortest segment a trajectory file may hold, m: a zero-length segment
+/// would count as reached without a step.
+pub const MIN_SEGMENT_M: f32 = 0.01;
 
 #[derive(Serialize)]
 struct FileOut<'a> {
@@ -61,6 +91,16 @@ pub fn load(path: &Path) -> Result<Vec<Trajectory>> {
             {
                 return Err(err(format!("trajectory {k}: waypoint {i} is not finite")));
             }
+            if let Some(i) = w
+                .windows(2)
+                .position(|s| (s[1][0] - s[0][0]).hypot(s[1][1] - s[0][1]) < MIN_SEGMENT_M)
+            {
+                return Err(err(format!(
+                    "trajectory {k}: segment {i} (waypoints {i} and {}) is shorter than \
+                     {MIN_SEGMENT_M} m",
+                    i + 1
+                )));
+            }
             Ok(Trajectory {
                 id: item.id.unwrap_or(k as u64),
                 waypoints_m: w,
@@ -68,6 +108,16 @@ pub fn load(path: &Path) -> Result<Vec<Trajectory>> {
             })
         })
         .collect()
+}
+
+/// The first two trajectories (by position) that share an id, for commands
+/// that name files by id.
+pub fn duplicate_id(trajectories: &[Trajectory]) -> Option<(usize, usize, u64)> {
+    let mut seen = std::collections::BTreeMap::new();
+    trajectories
+        .iter()
+        .enumerate()
+        .find_map(|(k, t)| seen.insert(t.id, k).map(|first| (first, k, t.id)))
 }
 
 /// Writes trajectories in the same format (atomically).

@@ -149,6 +149,33 @@ fn trajectory_files_round_trip_and_bad_files_are_named() {
     tacl_tasks::io::save(&p, &ts).unwrap();
     assert_eq!(tacl_tasks::io::load(&p).unwrap(), ts);
 
+    // Unknown fields, in an item or at the top, and zero-length segments.
+    for (body, needle) in [
+        (
+            r#"{"trajectories": [{"waypoints_m": [[1, 1], [2, 2]], "speed": 1}]}"#,
+            "unknown field `speed`",
+        ),
+        (
+            r#"{"trajectories": [{"waypoints_m": [[1, 1], [2, 2]]}], "note": 1}"#,
+            "unknown field `note`",
+        ),
+        (
+            r#"{"trajectories": [{"waypoints_m": [[1, 1], [2, 2], [2, 2]]}]}"#,
+            "segment 1",
+        ),
+    ] {
+        std::fs::write(&p, body).unwrap();
+        let e = tacl_tasks::io::load(&p).unwrap_err().to_string();
+        assert!(e.contains("t.json") && e.contains(needle), "{e}");
+    }
+    // Two ids alike are found for the commands that name files by id.
+    let twins = tacl_tasks::io::load(&{
+        std::fs::write(&p, r#"{"trajectories": [{"id": 3, "waypoints_m": [[1, 1], [2, 2]]}, {"id": 3, "waypoints_m": [[1, 1], [2, 3]]}]}"#).unwrap();
+        p.clone()
+    })
+    .unwrap();
+    assert_eq!(tacl_tasks::io::duplicate_id(&twins), Some((0, 1, 3)));
+
     std::fs::write(&p, r#"{"trajectories": [{"waypoints_m": [[1, 1]]}]}"#).unwrap();
     let e = tacl_tasks::io::load(&p).unwrap_err().to_string();
     assert!(

@@ -17,7 +17,7 @@
 //! a good one.
 
 use std::fs::File;
-use std::io::{BufReader, BufWriter, Write};
+use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 use npyz::WriterBuilder;
@@ -25,6 +25,45 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Result, TerrainError};
 use crate::heightmap::HeightMap;
+
+/// Where a TOML error is: the dotted key whose line it is on (the last
+/// `[table]` above it and the key before `=`) with line and column, so that an
+/// error names the field as a range error does.
+pub fn toml_location(text: &str, e: &toml::de::Error) -> String {
+    let Some(span) = e.span() else {
+        return String::new();
+    };
+    let at = span.start.min(text.len());
+    let before = &text[..at];
+    let line = before.matches('\n').count() + 1;
+    let column = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
+    let mut table = String::new();
+    let mut key = None;
+    // The lines up to the end of the one the error is on, whole.
+    let end = text[at..].find('\n').map_or(text.len(), |i| at + i);
+    for l in text[..end].lines() {
+        let l = l.trim();
+        if let Some(t) = l.strip_prefix('[').and_then(|t| t.split(']').next()) {
+            table = t.trim_matches(['[', ' ']).to_string();
+            key = None;
+        } else if let Some((k, _)) = l.split_once('=')
+            && !k.trim().is_empty()
+            && !k.contains(['"', '[', '#'])
+        {
+            key = Some(k.trim().to_string());
+        }
+    }
+    let field = match (table.is_empty(), key) {
+        (_, None) => table,
+        (true, Some(k)) => k,
+        (false, Some(k)) => format!("{table}.{k}"),
+    };
+    if field.is_empty() {
+        format!("line {line}, column {column}")
+    } else {
+        format!("{field} (line {line}, column {column})")
+    }
+}
 
 /// Vertical quantum of Extreme Parkour and legged_gym height fields.
 pub const DEFAULT_VERTICAL_SCALE_M: f64 = 0.005;
@@ -127,6 +166,12 @@ pub fn read_sidecar(path: &Path) -> Result<Sidecar> {
             TerrainError::io(path, e)
         }
     })?;
+    if !text.trim_start().starts_with('{') {
+        return Err(TerrainError::format(
+            path,
+            "invalid sidecar: expected a JSON object of named fields",
+        ));
+    }
     let sidecar: Sidecar = serde_json::from_str(&text)
         .map_err(|e| TerrainError::format(path, format!("invalid sidecar: {e}")))?;
     sidecar.validate(path)?;
@@ -351,8 +396,8 @@ pub enum NpyDtype {
 pub fn load_npy(path: &Path) -> Result<HeightMap> {
     let sidecar_file = sidecar_path(path);
     let sidecar = read_sidecar(&sidecar_file)?;
-    let file = File::open(path).map_err(|e| TerrainError::io(path, e))?;
-    let npy = npyz::NpyFile::new(BufReader::new(file))
+    let bytes = std::fs::read(path).map_err(|e| TerrainError::io(path, e))?;
+    let npy = npyz::NpyFile::new(&bytes[..])
         .map_err(|e| TerrainError::format(path, format!("corrupt .npy header: {e}")))?;
     let shape = npy.shape().to_vec();
     if shape.len() != 2 {
@@ -365,6 +410,47 @@ pub fn load_npy(path: &Path) -> Result<HeightMap> {
     let fortran = npy.order() == npyz::Order::Fortran;
     let descr = npy.dtype().descr();
     let corrupt = |e: std::io::Error| TerrainError::format(path, format!("corrupt .npy data: {e}"));
+    let item = match descr.as_str() {
+        "'<f8'" => 8,
+        "'<i2'" => 2,
+        _ => 4,
+    };
+    // Header: magic (6), version (2), length (2 bytes in version 1, else 4).
+    let (len_at, len_bytes) = if bytes.get(6) == Some(&1) {
+        (8, 2)
+    } else {
+        (8, 4)
+    };
+    let header_len = bytes
+        .get(len_at..len_at + len_bytes)
+        .map(|b| b.iter().rev().fold(0usize, |a, &x| a * 256 + x as usize))
+        .unwrap_or(0);
+    let want = len_at + len_bytes + header_len + nx * ny * item;
+    if bytes.len() > want {
+        return Err(TerrainError::format(
+            path,
+            format!(
+                "{} bytes after the array's data ({nx} x {ny} values): not one array",
+                bytes.len() - want
+            ),
+        ));
+    }
+    // A sidecar shared with the PNG beside the file (as `tacl map` writes
+    // them) carries the PNG's scale; anywhere else the fields would be ignored.
+    if descr != "'<i2'"
+        && (sidecar.vertical_scale_m.is_some() || sidecar.offset_m.is_some())
+        && !path.with_extension("png").is_file()
+    {
+        return Err(TerrainError::field(
+            &sidecar_file.display().to_string(),
+            "vertical_scale_m / offset_m",
+            format!(
+                "apply to integer files only; {} holds metres ({descr}) and has no PNG beside \
+                 it: remove them",
+                path.display()
+            ),
+        ));
+    }
     let mut heights: Vec<f32> = match descr.as_str() {
         "'<f4'" => npy.into_vec::<f32>().map_err(corrupt)?,
         "'<f8'" => npy

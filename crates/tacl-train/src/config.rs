@@ -409,44 +409,7 @@ fn learner_field(table: &str, e: tacl_learn::LearnError) -> TrainError {
     }
 }
 
-/// Where a TOML error is: the dotted key whose line it is on (the last
-/// `[table]` above it and the key before `=`) with line and column, so that an
-/// error names the field as a range error does.
-pub fn toml_location(text: &str, e: &toml::de::Error) -> String {
-    let Some(span) = e.span() else {
-        return String::new();
-    };
-    let at = span.start.min(text.len());
-    let before = &text[..at];
-    let line = before.matches('\n').count() + 1;
-    let column = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
-    let mut table = String::new();
-    let mut key = None;
-    // The lines up to the end of the one the error is on, whole.
-    let end = text[at..].find('\n').map_or(text.len(), |i| at + i);
-    for l in text[..end].lines() {
-        let l = l.trim();
-        if let Some(t) = l.strip_prefix('[').and_then(|t| t.split(']').next()) {
-            table = t.trim_matches(['[', ' ']).to_string();
-            key = None;
-        } else if let Some((k, _)) = l.split_once('=')
-            && !k.trim().is_empty()
-            && !k.contains(['"', '[', '#'])
-        {
-            key = Some(k.trim().to_string());
-        }
-    }
-    let field = match (table.is_empty(), key) {
-        (_, None) => table,
-        (true, Some(k)) => k,
-        (false, Some(k)) => format!("{table}.{k}"),
-    };
-    if field.is_empty() {
-        format!("line {line}, column {column}")
-    } else {
-        format!("{field} (line {line}, column {column})")
-    }
-}
+pub use tacl_terrain::io::toml_location;
 
 /// `dir` as an absolute path (`.` for none or an empty one), for resolving the
 /// relative paths of a configuration file.

@@ -29,17 +29,29 @@ pub struct DescriptorsArgs {
 
 /// Runs `tacl descriptors`.
 pub fn run(a: &DescriptorsArgs) -> Result<()> {
-    let file = if a.map.is_dir() {
-        ["heightmap.png", "heightmap.npy"]
-            .iter()
-            .map(|f| a.map.join(f))
-            .find(|p| p.is_file())
-            .with_context(|| format!("{}: no heightmap.png or heightmap.npy", a.map.display()))?
-    } else {
-        a.map.clone()
-    };
-    let map = tacl_terrain::io::load(&file)?;
+    let map = tacl_train::terrain::load_heightmap(&a.map)?;
     let trajs = tacl_tasks::io::load(&a.trajectories)?;
+    let where_ = a.trajectories.display();
+    if let Some((first, k, id)) = tacl_tasks::io::duplicate_id(&trajs) {
+        anyhow::bail!(
+            "{where_}: trajectories {first} and {k} have the same id {id} (their images would \
+             overwrite each other)"
+        );
+    }
+    let ([x0, y0], [ex, ey]) = (map.origin_m(), map.extent_m());
+    for (k, t) in trajs.iter().enumerate() {
+        if let Some(i) = t.waypoints_m.iter().position(|p| !map.contains(p[0], p[1])) {
+            let p = t.waypoints_m[i];
+            anyhow::bail!(
+                "{where_}: trajectory {k}: waypoint {i} ({}, {}) m is off the map, which spans \
+                 x [{x0}, {}] and y [{y0}, {}] m",
+                p[0],
+                p[1],
+                x0 + ex,
+                y0 + ey
+            );
+        }
+    }
     let cfg = DescriptorConfig::default();
     let segs: Vec<(u64, usize, SegmentRef)> = trajs
         .iter()

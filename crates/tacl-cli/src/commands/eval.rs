@@ -41,8 +41,10 @@ pub fn run(a: &EvalArgs) -> Result<()> {
         Some(p) => {
             let text =
                 std::fs::read_to_string(p).map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?;
-            toml::from_str::<ProtocolConfig>(&text)
-                .map_err(|e| anyhow::anyhow!("{}: {}", p.display(), e.message()))?
+            toml::from_str::<ProtocolConfig>(&text).map_err(|e| {
+                let at = tacl_train::config::toml_location(&text, &e);
+                anyhow::anyhow!("{}: {at}: {}", p.display(), e.message())
+            })?
         }
         None => ProtocolConfig::default(),
     };

@@ -60,8 +60,10 @@ impl MapConfigFile {
     pub fn load(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path)
             .with_context(|| format!("{}: cannot read", path.display()))?;
-        let cfg: Self = toml::from_str(&text)
-            .map_err(|e| anyhow::anyhow!("{}: {}", path.display(), e.message()))?;
+        let cfg: Self = toml::from_str(&text).map_err(|e| {
+            let at = tacl_train::config::toml_location(&text, &e);
+            anyhow::anyhow!("{}: {at}: {}", path.display(), e.message())
+        })?;
         cfg.map_a
             .validate()
             .with_context(|| path.display().to_string())?;

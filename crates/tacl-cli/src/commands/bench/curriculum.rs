@@ -42,8 +42,10 @@ pub fn run(a: &CurriculumArgs) -> Result<()> {
     if let Some(p) = &a.config {
         let text =
             std::fs::read_to_string(p).with_context(|| format!("{}: cannot read", p.display()))?;
-        let c: tacl_curriculum::tacl::TaclConfig =
-            toml::from_str(&text).with_context(|| format!("{}: invalid", p.display()))?;
+        let c: tacl_curriculum::tacl::TaclConfig = toml::from_str(&text).map_err(|e| {
+            let at = tacl_train::config::toml_location(&text, &e);
+            anyhow::anyhow!("{}: {at}: {}", p.display(), e.message())
+        })?;
         c.validate()
             .with_context(|| format!("{}: invalid", p.display()))?;
         cfg.descriptors = c.descriptors;
