@@ -442,7 +442,7 @@ pub fn load_npy(path: &Path) -> Result<HeightMap> {
         && !path.with_extension("png").is_file()
     {
         return Err(TerrainError::field(
-            &sidecar_file.display().to_string(),
+            sidecar_file.display().to_string(),
             "vertical_scale_m / offset_m",
             format!(
                 "apply to integer files only; {} holds metres ({descr}) and has no PNG beside \
