@@ -277,6 +277,7 @@ pub fn evaluate(
         num_envs: opts.num_envs,
         num_threads: opts.num_threads,
         seed: opts.seed,
+        robot: run.config.robot_spec()?,
     };
     let env_cfg = run.config.effective_env();
     let (outcomes, segments) =

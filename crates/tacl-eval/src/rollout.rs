@@ -35,6 +35,8 @@ pub struct RolloutConfig {
     pub num_threads: usize,
     /// Seed of the environments' draws.
     pub seed: u64,
+    /// The robot (the run's own).
+    pub robot: RobotSpec,
 }
 
 /// Hands out the trials in order, task id = trial index, then fillers.
@@ -86,7 +88,7 @@ pub fn run_trials(
             reason,
         })?;
     }
-    let mut env = VecEnv::new(cfg, &RobotSpec::go2(), map, n_envs, rc.num_threads, rc.seed)?;
+    let mut env = VecEnv::new(cfg, &rc.robot, map, n_envs, rc.num_threads, rc.seed)?;
     let mut queue = TrialQueue { trials, next: 0 };
     env.reset(&mut queue)?;
     let mut outcomes: Vec<Option<TrialOutcome>> = vec![None; trials.len()];

@@ -90,9 +90,14 @@ fn merge(base: &mut toml::Table, over: &toml::Table) {
 }
 
 /// Makes the file paths of a training configuration table (`init_policy`,
-/// `map.dir`, `tasks.file`) absolute, relative ones taken from `base_dir`.
+/// `map.dir`, `tasks.file`, `robot.mjcf`) absolute, relative ones taken from `base_dir`.
 fn resolve_paths(train: &mut toml::Table, base_dir: &Path) {
-    for (table, key) in [("runner", "init_policy"), ("map", "dir"), ("tasks", "file")] {
+    for (table, key) in [
+        ("runner", "init_policy"),
+        ("map", "dir"),
+        ("tasks", "file"),
+        ("robot", "mjcf"),
+    ] {
         if let Some(toml::Value::Table(t)) = train.get_mut(table)
             && let Some(toml::Value::String(p)) = t.get_mut(key)
             && Path::new(p.as_str()).is_relative()

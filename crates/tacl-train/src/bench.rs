@@ -6,7 +6,6 @@
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
-use tacl_sim::RobotSpec;
 
 use crate::config::TrainConfig;
 use crate::error::{Result, TrainError};
@@ -262,7 +261,7 @@ fn sim_limit(cfg: &TrainConfig, seconds: f64) -> Result<f64> {
     let decimation = env.control.decimation as f64;
     let r = tacl_sim::bench::run(
         env,
-        &RobotSpec::go2(),
+        &cfg.robot_spec()?,
         terrain.map.clone(),
         &mut tasks,
         cfg.runner.num_envs,

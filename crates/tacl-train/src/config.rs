@@ -36,7 +36,25 @@ pub struct TrainConfig {
     pub ppo: PpoConfig,
     /// The TACL loop (`tasks.source = "tacl"` or `"tacl-nocvae"`).
     pub curriculum: tacl_curriculum::tacl::TaclConfig,
+    /// The robot (the built-in Go2 by default).
+    pub robot: RobotConfig,
 }
+
+/// The robot of a run.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RobotConfig {
+    /// An MJCF file of the robot, relative to the configuration file; none:
+    /// the built-in Go2. It needs the Go2's joint, actuator, foot and body
+    /// names and must be self-contained (primitive geoms, or assets by
+    /// absolute path). A new run copies it into its folder as `robot.xml`
+    /// and reads that copy from then on, so the run stays self-contained;
+    /// training, evaluation and export all use it.
+    pub mjcf: Option<PathBuf>,
+}
+
+/// The file name of a run's own copy of its robot.
+pub const RUN_ROBOT_FILE: &str = "robot.xml";
 
 /// Which height map to train on.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -239,6 +257,7 @@ impl TrainConfig {
         resolve(&mut cfg.map.dir);
         resolve(&mut cfg.tasks.file);
         resolve(&mut cfg.runner.init_policy);
+        resolve(&mut cfg.robot.mjcf);
         cfg.validate().map_err(|e| e.in_file(path))?;
         Ok(cfg)
     }
@@ -320,6 +339,14 @@ impl TrainConfig {
             "{flat, map-a, map-hcl}",
             &self.map.preset,
         )?;
+        if let Some(p) = &self.robot.mjcf
+            && !p.is_file()
+        {
+            return Err(TrainError::config(
+                "robot.mjcf",
+                format!("{}: no such file (an MJCF file of the robot)", p.display()),
+            ));
+        }
         if let Some(p) = &self.runner.init_policy
             && !p.is_file()
         {
@@ -383,6 +410,16 @@ impl TrainConfig {
             });
         }
         Ok(())
+    }
+
+    /// The robot of the run: its MJCF file, or the built-in Go2.
+    pub fn robot_spec(&self) -> Result<tacl_sim::RobotSpec> {
+        match &self.robot.mjcf {
+            None => Ok(tacl_sim::RobotSpec::go2()),
+            Some(p) => {
+                tacl_sim::RobotSpec::from_file(p).map_err(|e| TrainError::config("robot.mjcf", e))
+            }
+        }
     }
 
     /// The environment configuration the runner actually uses.

@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use crate::config::TrainConfig;
+use crate::config::{RUN_ROBOT_FILE, TrainConfig};
 use crate::error::{Result, TrainError};
 
 /// Prepares the run folder: a new run needs a folder without a run in it,
@@ -31,6 +31,11 @@ pub fn prepare_run_dir(cfg: Option<&TrainConfig>, out: &Path, resume: bool) -> R
             a.runner.max_env_steps = 0;
             b.runner.max_env_steps = 0;
             a.runner.progress = b.runner.progress;
+            // The robot is the run's copy: the same when the file given
+            // holds the same MJCF.
+            if same_robot(&a, &b) {
+                a.robot = b.robot.clone();
+            }
             if a != b {
                 return Err(TrainError::Config {
                     file: Some(saved),
@@ -57,13 +62,35 @@ pub fn prepare_run_dir(cfg: Option<&TrainConfig>, out: &Path, resume: bool) -> R
         ));
     }
     std::fs::create_dir_all(out).map_err(|e| TrainError::io(out, e))?;
-    let text = toml::to_string(cfg).map_err(|e| TrainError::io(&saved, e))?;
+    let mut run_cfg = cfg.clone();
+    let mut to_save = cfg.clone();
+    if let Some(p) = &cfg.robot.mjcf {
+        // The run's own copy, named relative to the saved configuration.
+        let mjcf = std::fs::read(p).map_err(|e| TrainError::io(p, e))?;
+        let copy = out.join(RUN_ROBOT_FILE);
+        tacl_terrain::io::write_bytes_atomic(&copy, &mjcf)?;
+        to_save.robot.mjcf = Some(RUN_ROBOT_FILE.into());
+        run_cfg.robot.mjcf = Some(std::path::absolute(&copy).unwrap_or(copy));
+    }
+    let text = toml::to_string(&to_save).map_err(|e| TrainError::io(&saved, e))?;
     tacl_terrain::io::write_bytes_atomic(
         &saved,
         format!("# Effective configuration of this run (every field, defaults included).\n{text}")
             .as_bytes(),
     )?;
-    Ok(cfg.clone())
+    Ok(run_cfg)
+}
+
+/// Whether two configurations name robots with the same MJCF text.
+fn same_robot(a: &TrainConfig, b: &TrainConfig) -> bool {
+    match (&a.robot.mjcf, &b.robot.mjcf) {
+        (None, None) => true,
+        (Some(x), Some(y)) => match (std::fs::read(x), std::fs::read(y)) {
+            (Ok(x), Ok(y)) => x == y,
+            _ => false,
+        },
+        _ => false,
+    }
 }
 
 /// Undoes a start that failed: created armed for a new run, it records what

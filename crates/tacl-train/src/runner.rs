@@ -12,8 +12,8 @@ use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 use tacl_learn::RolloutStorage;
 use tacl_learn::tch::{self, Device};
+use tacl_sim::VecEnv;
 use tacl_sim::robot::NUM_JOINTS;
-use tacl_sim::{RobotSpec, VecEnv};
 
 use crate::checkpoint::{Checkpoints, RunnerState};
 use crate::config::{RunnerConfig, TrainConfig};
@@ -101,7 +101,7 @@ pub fn train_with(
     let dev = crate::config::device(&r.device)?;
     tch::set_num_threads(r.num_threads as i32);
     let terrain = load_terrain(&cfg)?;
-    let robot = RobotSpec::go2();
+    let robot = cfg.robot_spec()?;
     let mut env = VecEnv::new(
         cfg.effective_env(),
         &robot,

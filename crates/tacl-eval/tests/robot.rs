@@ -1,0 +1,133 @@
+//! A run configured with a user's robot MJCF (the Go2 with a heavier base)
+//! trains, resumes and evaluates with that robot: the run keeps its own copy,
+//! so deleting the user's file changes nothing; the built-in Go2 trains
+//! otherwise; evaluation reads the run's copy.
+
+use std::path::Path;
+
+use tacl_eval::{EvalOptions, Protocol, ProtocolConfig, evaluate};
+use tacl_train::{TrainConfig, TrainOptions, train};
+
+fn tiny() -> TrainConfig {
+    toml::from_str(
+        r#"
+        seed = 4
+        [map]
+        preset = "flat"
+        flat_size_m = [8.0, 8.0]
+        [runner]
+        num_envs = 8
+        num_threads = 1
+        steps_per_env = 8
+        max_iterations = 4
+        save_interval = 2
+        keep_checkpoints = 0
+        progress = false
+        [tasks.sampler]
+        num_waypoints = 3
+        [env.episode]
+        episode_length_s = 0.4
+        [policy]
+        actor_hidden = [32, 32]
+        critic_hidden = [32, 32]
+        scan_encoder = [16, 8]
+        priv_encoder = [16, 8]
+        estimator_hidden = [16]
+        [ppo]
+        mini_batches = 2
+        learning_epochs = 2
+        "#,
+    )
+    .unwrap()
+}
+
+/// The logged lines without their timings.
+fn logs(dir: &Path) -> Vec<serde_json::Value> {
+    std::fs::read_to_string(dir.join("metrics.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| {
+            let mut v: serde_json::Value = serde_json::from_str(l).unwrap();
+            let o = v.as_object_mut().unwrap();
+            o.remove("wall_s");
+            o.remove("perf");
+            v
+        })
+        .collect()
+}
+
+/// An evaluation's outcome without its timings.
+fn outcome(dir: &Path) -> serde_json::Value {
+    let opts = EvalOptions {
+        protocol: ProtocolConfig {
+            random_trials: 8,
+            ..Default::default()
+        },
+        num_envs: 8,
+        num_threads: 1,
+        seed: 1,
+        progress: false,
+    };
+    let r = evaluate(dir, None, Protocol::RandomFeasible, &opts).unwrap();
+    let mut v = serde_json::to_value(&r).unwrap();
+    let o = v.as_object_mut().unwrap();
+    o.retain(|k, _| !k.contains("wall") && !k.contains("seconds") && k != "run");
+    v
+}
+
+#[test]
+fn a_run_with_its_own_robot_trains_resumes_and_evaluates_with_it() {
+    tacl_learn::tch::set_num_threads(1);
+    let root = tempfile::tempdir().unwrap();
+    let heavy_xml = tacl_sim::robot::GO2_MJCF.replacen("mass=\"6.921\"", "mass=\"9.5\"", 1);
+    assert_ne!(heavy_xml, tacl_sim::robot::GO2_MJCF);
+    let user_file = root.path().join("my-go2.xml");
+    std::fs::write(&user_file, &heavy_xml).unwrap();
+    let mut heavy = tiny();
+    heavy.robot.mjcf = Some(user_file.clone());
+
+    let (full, split, go2) = (
+        root.path().join("full"),
+        root.path().join("split"),
+        root.path().join("go2"),
+    );
+    train(Some(&heavy), &full, &TrainOptions::default()).unwrap();
+    let half = TrainOptions {
+        stop_after: 2,
+        ..Default::default()
+    };
+    train(Some(&heavy), &split, &half).unwrap();
+    // The run has its own copy, named relative to its configuration.
+    assert_eq!(
+        std::fs::read_to_string(split.join("robot.xml")).unwrap(),
+        heavy_xml
+    );
+    let saved = std::fs::read_to_string(split.join("config.toml")).unwrap();
+    assert!(saved.contains("mjcf = \"robot.xml\""), "{saved}");
+    // Without the user's file, the run resumes with its own copy...
+    std::fs::remove_file(&user_file).unwrap();
+    let resume = TrainOptions {
+        resume: true,
+        ..Default::default()
+    };
+    train(None, &split, &resume).unwrap();
+    assert_eq!(logs(&full), logs(&split), "the resumed run differs");
+    // ... and the robot matters: the Go2 trains otherwise.
+    train(Some(&tiny()), &go2, &TrainOptions::default()).unwrap();
+    assert_ne!(logs(&full), logs(&go2));
+
+    // Evaluation uses the run's robot: it runs with the run's copy, and a
+    // copy that no longer compiles is named.
+    assert_eq!(outcome(&full)["success"]["trials"], 8);
+    std::fs::write(full.join("robot.xml"), "<mujoco><worldbody>").unwrap();
+    let opts = EvalOptions {
+        num_envs: 8,
+        num_threads: 1,
+        ..Default::default()
+    };
+    let e = evaluate(&full, None, Protocol::RandomFeasible, &opts)
+        .err()
+        .expect("a broken robot must be refused")
+        .to_string();
+    assert!(e.contains("robot.xml"), "{e}");
+}
