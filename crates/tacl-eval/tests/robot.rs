@@ -125,9 +125,9 @@ fn a_run_with_its_own_robot_trains_resumes_and_evaluates_with_it() {
         num_threads: 1,
         ..Default::default()
     };
-    let e = evaluate(&full, None, Protocol::RandomFeasible, &opts)
-        .err()
-        .expect("a broken robot must be refused")
-        .to_string();
+    let Err(e) = evaluate(&full, None, Protocol::RandomFeasible, &opts) else {
+        panic!("a broken robot must be refused");
+    };
+    let e = e.to_string();
     assert!(e.contains("robot.xml"), "{e}");
 }
