@@ -57,7 +57,7 @@ fn bench_sim_refuses_a_thread_count_out_of_range() {
     let o = tacl(&["bench", "sim", "--envs", "1", "--threads", "1,0"]);
     assert_eq!(o.status.code(), Some(1));
     let e = String::from_utf8_lossy(&o.stderr);
-    assert!(e.contains("--threads 0") && e.contains("[1, 1024]"), "{e}");
+    assert!(e.contains("--threads 0") && e.contains("[1, 256]"), "{e}");
 }
 
 #[test]

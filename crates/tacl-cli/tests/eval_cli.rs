@@ -119,4 +119,22 @@ fn eval_runs_protocols_and_refuses_bad_input() {
     let b: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
     assert_eq!(a["success"], b["success"]);
     assert_eq!(a["mean_completion"], b["mean_completion"]);
+
+    // Thread counts out of [1, 256], and a protocol file's TOML error with
+    // its line and column.
+    for t in ["0", "257", "100000"] {
+        let mut bad = args;
+        bad[10] = t;
+        let o = tacl(&bad);
+        assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+        assert!(
+            text(&o).contains("--threads") && text(&o).contains("[1, 256]"),
+            "{}",
+            text(&o)
+        );
+    }
+    std::fs::write(&pc, "random_trials = 6\nrandom_trials_x = 1\n").unwrap();
+    let o = tacl(&args);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(text(&o).contains("line 2, column 1"), "{}", text(&o));
 }

@@ -1,6 +1,7 @@
 //! `tacl experiment`'s own flags refuse bad input by name, exit 1, and leave
 //! nothing behind: an out-of-range or misplaced `--watch`, an unknown method,
-//! an out-of-range `--eval-threads`, a folder without an experiment.
+//! an out-of-range `--eval-threads`, a folder without an experiment, and
+//! `tacl demo` with a budget out of range.
 
 use std::process::Command;
 
@@ -31,7 +32,7 @@ fn bad_experiment_flags_are_named_and_write_nothing() {
         (vec!["--watch", "5"], "--eval-only"),
         (vec!["--methods", "randst,magic"], "`magic` is not a method"),
         (vec!["--eval-threads", "0"], "--eval-threads"),
-        (vec!["--eval-threads", "5000"], "[1, 1024]"),
+        (vec!["--eval-threads", "5000"], "[1, 256]"),
         (vec!["--seeds", "9"], "--seeds"),
     ] {
         let mut a = vec!["experiment", "--config", c, "--out", o];
@@ -45,4 +46,9 @@ fn bad_experiment_flags_are_named_and_write_nothing() {
     let (code, text) = tacl(&["experiment", "--out", o]);
     assert_eq!(code, 1);
     assert!(text.contains("not an experiment folder"), "{text}");
+    // `tacl demo` with a budget out of range writes nothing either.
+    let (code, text) = tacl(&["demo", "--out", o, "--env-steps", "0"]);
+    assert_eq!(code, 1, "{text}");
+    assert!(text.contains("env_steps"), "{text}");
+    assert!(!out.exists(), "demo left {} behind", out.display());
 }

@@ -278,13 +278,19 @@ fn the_sampler_reaches_low_energy_on_a_synthetic_evaluator() {
     assert!(out.stats.acceptance > 0.0);
 
     // Bad target intervals and move probabilities are named.
-    let intervals = [(0.5, 0.5), (0.8, 0.2), (-0.1, 0.5), (0.2, 1.5)].map(|(a, b)| {
+    let intervals = [
+        (0.5, 0.5, "sampler.alpha"),
+        (0.8, 0.2, "sampler.alpha"),
+        (-0.1, 0.5, "sampler.alpha"),
+        (0.2, 1.5, "sampler.beta"),
+    ]
+    .map(|(a, b, field)| {
         let bad = McmcConfig {
             alpha: a,
             beta: b,
             ..Default::default()
         };
-        (bad, "sampler.alpha")
+        (bad, field)
     });
     let moves = McmcConfig {
         translate_prob: 0.9,

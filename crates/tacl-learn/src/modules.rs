@@ -41,8 +41,9 @@ impl ObsLayout {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PolicyConfig {
-    /// Actor backbone hidden sizes. Every size list: 1 to 8 layers of
-    /// [1, 4096] units each.
+    /// Actor backbone hidden sizes. Every size list: up to 8 layers of
+    /// [1, 4096] units each; the actor and critic need at least one, the
+    /// scan and privileged encoders one where the observation has that part.
     pub actor_hidden: Vec<i64>,
     /// Critic hidden sizes.
     pub critic_hidden: Vec<i64>,
@@ -77,23 +78,25 @@ impl Default for PolicyConfig {
 }
 
 impl PolicyConfig {
-    /// Checks every field against its range, before any network is built.
-    pub fn validate(&self) -> crate::Result<()> {
+    /// Checks every field against its range for an observation of `layout`,
+    /// before any network is built.
+    pub fn validate(&self, layout: &ObsLayout) -> crate::Result<()> {
         let bad = |field: &str, reason: String| crate::LearnError::Config {
             field: format!("policy.{field}"),
             reason,
         };
-        for (name, sizes) in [
-            ("actor_hidden", &self.actor_hidden),
-            ("critic_hidden", &self.critic_hidden),
-            ("scan_encoder", &self.scan_encoder),
-            ("priv_encoder", &self.priv_encoder),
-            ("estimator_hidden", &self.estimator_hidden),
+        for (name, sizes, needed) in [
+            ("actor_hidden", &self.actor_hidden, true),
+            ("critic_hidden", &self.critic_hidden, true),
+            ("scan_encoder", &self.scan_encoder, layout.n_scan > 0),
+            ("priv_encoder", &self.priv_encoder, layout.n_priv_latent > 0),
+            ("estimator_hidden", &self.estimator_hidden, false),
         ] {
-            if !(1..=8).contains(&sizes.len()) {
+            let least = usize::from(needed);
+            if !(least..=8).contains(&sizes.len()) {
                 return Err(bad(
                     name,
-                    format!("{} layers; the range is [1, 8] layers", sizes.len()),
+                    format!("{} layers; the range is [{least}, 8] layers", sizes.len()),
                 ));
             }
             if let Some(s) = sizes.iter().find(|s| !(1..=4096).contains(*s)) {

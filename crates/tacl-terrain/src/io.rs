@@ -86,6 +86,29 @@ pub struct Sidecar {
     /// Height in metres of integer value 0; required for PNG and i16 `.npy`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub offset_m: Option<f64>,
+    /// How a `.npy` array is indexed: `yx` (default; `[iy, ix]`, shape
+    /// `(ny, nx)`, NumPy's and MuJoCo's order) or `xy` (`[ix, iy]`, shape
+    /// `(nx, ny)`: legged_gym's and Isaac Lab's `height_field_raw`), which is
+    /// transposed on read.
+    #[serde(default, skip_serializing_if = "AxisOrder::is_default")]
+    pub axis_order: AxisOrder,
+}
+
+/// Index order of a `.npy` height array.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum AxisOrder {
+    /// `[iy, ix]`: rows are y.
+    #[default]
+    Yx,
+    /// `[ix, iy]`: rows are x.
+    Xy,
+}
+
+impl AxisOrder {
+    fn is_default(&self) -> bool {
+        *self == AxisOrder::Yx
+    }
 }
 
 impl Sidecar {
@@ -233,6 +256,7 @@ fn grid_sidecar(map: &HeightMap) -> Sidecar {
         origin_y_m: oy as f64,
         vertical_scale_m: None,
         offset_m: None,
+        axis_order: AxisOrder::Yx,
     }
 }
 
@@ -299,6 +323,13 @@ pub fn load_png(path: &Path) -> Result<HeightMap> {
     let sidecar_file = sidecar_path(path);
     let sidecar = read_sidecar(&sidecar_file)?;
     let (vs, off) = sidecar.integer_scale(&sidecar_file, "PNG")?;
+    if sidecar.axis_order != AxisOrder::Yx {
+        return Err(TerrainError::field(
+            &sidecar_file.display().to_string(),
+            "axis_order",
+            "applies to .npy arrays only (a PNG is an image: columns x, the top row +y)",
+        ));
+    }
     let reader = image::ImageReader::open(path)
         .map_err(|e| TerrainError::io(path, e))?
         .with_guessed_format()
@@ -408,6 +439,7 @@ pub fn load_npy(path: &Path) -> Result<HeightMap> {
     }
     let (ny, nx) = (shape[0] as usize, shape[1] as usize);
     let fortran = npy.order() == npyz::Order::Fortran;
+    let xy = sidecar.axis_order == AxisOrder::Xy;
     let descr = npy.dtype().descr();
     let corrupt = |e: std::io::Error| TerrainError::format(path, format!("corrupt .npy data: {e}"));
     let item = match descr.as_str() {
@@ -478,6 +510,13 @@ pub fn load_npy(path: &Path) -> Result<HeightMap> {
         // Column-major on disk: element (r, c) is at c * ny + r.
         let cm = heights;
         heights = (0..ny * nx).map(|i| cm[(i % nx) * ny + i / nx]).collect();
+    }
+    if xy {
+        // The array's rows are x: the grid has `shape[0]` columns.
+        let (gx, gy) = (ny, nx);
+        let rx = heights;
+        heights = (0..gx * gy).map(|i| rx[(i % gx) * gy + i / gx]).collect();
+        return map_from_sidecar(path, &sidecar, gx, gy, heights);
     }
     map_from_sidecar(path, &sidecar, nx, ny, heights)
 }
@@ -593,6 +632,26 @@ mod tests {
         for (a, b) in map.heights_m().iter().zip(back.heights_m()) {
             assert!((a - b).abs() <= 0.0025 + 1e-6);
         }
+    }
+
+    #[test]
+    fn xy_ordered_npy_is_transposed_on_read() {
+        let dir = tempfile::tempdir().unwrap();
+        let map = sample_map();
+        // The same heights indexed [ix, iy], as legged_gym's height_field_raw.
+        let (nx, ny) = (map.nx(), map.ny());
+        let h = map.heights_m();
+        let xy: Vec<f32> = (0..nx * ny).map(|k| h[(k % ny) * nx + k / ny]).collect();
+        let p = dir.path().join("xy.npy");
+        write_npy(&p, &[nx as u64, ny as u64], xy).unwrap();
+        let sidecar = Sidecar {
+            axis_order: AxisOrder::Xy,
+            ..grid_sidecar(&map)
+        };
+        write_sidecar(&sidecar_path(&p), &sidecar).unwrap();
+        let back = load(&p).unwrap();
+        assert_eq!((back.nx(), back.ny()), (nx, ny));
+        assert_eq!(back.heights_m(), map.heights_m());
     }
 
     #[test]

@@ -394,7 +394,7 @@ impl TrainConfig {
             .map_err(|e| TrainError::config("env", e))?;
         self.ppo.validate().map_err(|e| learner_field("ppo", e))?;
         self.policy
-            .validate()
+            .validate(&teacher_obs_layout())
             .map_err(|e| learner_field("policy", e))?;
         self.curriculum
             .validate()
@@ -427,6 +427,19 @@ impl TrainConfig {
         let mut env = self.env.clone();
         env.episode.init_at_random_episode_length = self.runner.init_at_random_episode_length;
         env
+    }
+}
+
+/// The teacher observation as the simulator lays it out (tacl-sim's `obs`):
+/// what the `[policy]` networks are checked against.
+pub(crate) fn teacher_obs_layout() -> tacl_learn::ObsLayout {
+    use tacl_sim::obs;
+    tacl_learn::ObsLayout {
+        n_proprio: obs::N_PROPRIO,
+        n_scan: obs::N_SCAN,
+        n_priv_explicit: obs::N_PRIV_EXPLICIT,
+        n_priv_latent: obs::N_PRIV_LATENT,
+        history_len: obs::HISTORY_LEN,
     }
 }
 

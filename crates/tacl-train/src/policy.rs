@@ -3,7 +3,6 @@
 
 use tacl_learn::tch::Device;
 use tacl_learn::{ObsLayout, Ppo};
-use tacl_sim::obs;
 use tacl_sim::robot::NUM_JOINTS;
 
 use crate::config::TrainConfig;
@@ -11,13 +10,7 @@ use crate::error::Result;
 
 /// The teacher observation as the simulator lays it out (tacl-sim's `obs`).
 pub fn obs_layout() -> ObsLayout {
-    ObsLayout {
-        n_proprio: obs::N_PROPRIO,
-        n_scan: obs::N_SCAN,
-        n_priv_explicit: obs::N_PRIV_EXPLICIT,
-        n_priv_latent: obs::N_PRIV_LATENT,
-        history_len: obs::HISTORY_LEN,
-    }
+    crate::config::teacher_obs_layout()
 }
 
 /// The PPO learner of `cfg` on `device`: the teacher observation, the Go2's

@@ -113,7 +113,7 @@ impl Ppo {
                 reason: "the observation has no privileged explicit part to estimate".into(),
             });
         }
-        policy.validate()?;
+        policy.validate(&layout)?;
         let vs = nn::VarStore::new(device);
         let ac = ActorCritic::new(&vs.root(), layout, num_actions, policy);
         if policy.actor_output_gain != 1.0 {
