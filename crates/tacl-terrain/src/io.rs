@@ -325,7 +325,7 @@ pub fn load_png(path: &Path) -> Result<HeightMap> {
     let (vs, off) = sidecar.integer_scale(&sidecar_file, "PNG")?;
     if sidecar.axis_order != AxisOrder::Yx {
         return Err(TerrainError::field(
-            &sidecar_file.display().to_string(),
+            sidecar_file.display().to_string(),
             "axis_order",
             "applies to .npy arrays only (a PNG is an image: columns x, the top row +y)",
         ));
