@@ -84,7 +84,15 @@ fn reuse_large_allocations() {
 fn main() -> std::process::ExitCode {
     bounded_openmp_spin();
     reuse_large_allocations();
-    let cli = Cli::parse();
+    // Usage errors exit 1 like every other refused input (clap's own is 2);
+    // help and version print and exit 0.
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let _ = e.print();
+            return std::process::ExitCode::from(u8::from(e.use_stderr()));
+        }
+    };
     let result = match &cli.command {
         Command::Map(a) => commands::map::run(a),
         Command::Demo(a) => commands::demo::run(a),

@@ -27,6 +27,9 @@ pub mod task;
 /// thread pool and libtorch's OpenMP team still start.
 pub const MAX_THREADS: usize = 256;
 
+/// The most environments one [`VecEnv`] holds (`runner.num_envs`, `--envs`).
+pub const MAX_ENVS: usize = 65_536;
+
 pub use config::EnvConfig;
 pub use env::{EpisodeInfo, SegmentEnd, SegmentOutcome, VecEnv, obs};
 pub use error::{Result, SimError};

@@ -64,10 +64,13 @@ impl VecEnv {
         seed: u64,
     ) -> Result<Self> {
         cfg.validate()?;
-        if num_envs == 0 || !(1..=crate::MAX_THREADS).contains(&num_threads) {
+        if !(1..=crate::MAX_ENVS).contains(&num_envs)
+            || !(1..=crate::MAX_THREADS).contains(&num_threads)
+        {
             return Err(SimError::Shape(format!(
-                "need at least one environment and 1 to {} threads, got {num_envs} envs on \
+                "need 1 to {} environments on 1 to {} threads, got {num_envs} envs on \
                  {num_threads} threads",
+                crate::MAX_ENVS,
                 crate::MAX_THREADS
             )));
         }

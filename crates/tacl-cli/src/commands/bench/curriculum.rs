@@ -28,7 +28,7 @@ pub struct CurriculumArgs {
 
 pub fn run(a: &CurriculumArgs) -> Result<()> {
     use tacl_curriculum::bench::{self as cb, BenchConfig};
-    anyhow::ensure!(a.threads > 0, "--threads must be positive");
+    super::check_threads(&[a.threads])?;
     tacl_learn::tch::set_num_threads(a.threads as i32);
     tacl_learn::tch::manual_seed(a.seed as i64);
     let pool = rayon::ThreadPoolBuilder::new()

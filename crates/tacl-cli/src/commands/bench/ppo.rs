@@ -59,9 +59,23 @@ struct PpoFigures {
 }
 
 pub fn run(a: &PpoArgs) -> Result<()> {
+    // The training configuration's own ranges (runner.num_envs,
+    // runner.steps_per_env, runner.num_threads).
     anyhow::ensure!(
-        a.envs > 0 && a.steps > 0 && a.threads > 0,
-        "--envs, --steps and --threads must be positive"
+        (1..=65_536).contains(&a.envs),
+        "--envs {} is outside [1, 65536]",
+        a.envs
+    );
+    anyhow::ensure!(
+        (1..=10_000).contains(&a.steps),
+        "--steps {} is outside [1, 10000]",
+        a.steps
+    );
+    super::check_threads(&[a.threads])?;
+    anyhow::ensure!(
+        (1..=100).contains(&a.repeats),
+        "--repeats {} is outside [1, 100]",
+        a.repeats
     );
     eprintln!(
         "bench ppo: batch {} x {} on {} threads ...",

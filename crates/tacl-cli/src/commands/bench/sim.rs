@@ -10,7 +10,7 @@ use tacl_train::tasks::RandomFeasibleTasks;
 
 #[derive(clap::Args, Debug)]
 pub struct SimArgs {
-    /// Environments.
+    /// Environments. Range [1, 65536].
     #[arg(long, default_value_t = 64)]
     envs: usize,
     /// Thread counts (comma-separated), each run in turn. Range [1, 256].
@@ -50,6 +50,12 @@ pub fn run(a: &SimArgs) -> Result<()> {
         a.seconds
     );
     super::check_threads(&a.threads)?;
+    anyhow::ensure!(
+        (1..=tacl_sim::MAX_ENVS).contains(&a.envs),
+        "--envs {} is outside [1, {}]",
+        a.envs,
+        tacl_sim::MAX_ENVS
+    );
     let cfg = match &a.config {
         Some(p) => EnvConfig::load(p)?,
         None => EnvConfig::default(),
