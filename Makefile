@@ -16,6 +16,7 @@ setup:
 	@command -v $(CARGO) >/dev/null || { echo "error: cargo not found (install Rust 1.95)"; exit 1; }
 	@scripts/setup-mujoco.sh
 	@scripts/setup-libtorch.sh
+	@scripts/setup-render.sh
 
 build: setup
 	$(CARGO) build --release --locked -p tacl-cli

@@ -29,6 +29,8 @@ enum Command {
     Plot(commands::plot::PlotArgs),
     /// Export a run's actor as ONNX.
     Export(commands::export::ExportArgs),
+    /// Render one trial of a run's policy to an MP4 (MuJoCo's renderer, headless).
+    Render(commands::render::RenderArgs),
     /// Evaluate a checkpoint with one of the paper's protocols.
     Eval(commands::eval::EvalArgs),
     /// Train several methods at equal budget, evaluate them, write a report.
@@ -98,6 +100,7 @@ fn main() -> std::process::ExitCode {
         Command::Demo(a) => commands::demo::run(a),
         Command::Train(a) => commands::train::run(a),
         Command::Export(a) => commands::export::run(a),
+        Command::Render(a) => commands::render::run(a),
         Command::Eval(a) => commands::eval::run(a),
         Command::Experiment(a) => commands::experiment::run(a),
         Command::Plot(a) => commands::plot::run(a),

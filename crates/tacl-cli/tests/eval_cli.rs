@@ -1,5 +1,6 @@
 //! `tacl eval` end to end on a tiny flat run, and its bad input: an unknown
-//! protocol, a run without checkpoints, a protocol whose map the run lacks.
+//! protocol, a run without checkpoints, a protocol whose map the run lacks;
+//! `tacl render` of one of its trials to an MP4.
 
 use std::process::Command;
 
@@ -137,4 +138,43 @@ fn eval_runs_protocols_and_refuses_bad_input() {
     let o = tacl(&args);
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     assert!(text(&o).contains("line 2, column 1"), "{}", text(&o));
+}
+
+#[test]
+fn render_writes_an_mp4_of_one_trial_and_refuses_a_trial_out_of_range() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("tiny.toml");
+    std::fs::write(
+        &cfg,
+        TINY.replace("episode_length_s = 4.0", "episode_length_s = 1.0"),
+    )
+    .unwrap();
+    let run = dir.path().join("run");
+    let (c, r) = (cfg.to_str().unwrap(), run.to_str().unwrap());
+    let o = tacl(&["train", "--config", c, "--out", r]);
+    assert!(o.status.success(), "{}", text(&o));
+    let mp4 = dir.path().join("v/trial.mp4");
+    let m = mp4.to_str().unwrap();
+    let args = [
+        "render", "--run", r, "--out", m, "--width", "96", "--height", "64",
+    ];
+    let o = tacl(&args);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("frames/s"), "{}", text(&o));
+    let bytes = std::fs::read(&mp4).unwrap();
+    assert_eq!(&bytes[4..8], b"ftyp", "not an MP4");
+    let mut bad = args.to_vec();
+    bad.extend(["--trial", "100000"]);
+    let o = tacl(&bad);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(
+        text(&o).contains("--trial 100000 is outside"),
+        "{}",
+        text(&o)
+    );
+    let mut bad = args.to_vec();
+    bad[6] = "4000";
+    let o = tacl(&bad);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(text(&o).contains("--width/--height"), "{}", text(&o));
 }

@@ -8,4 +8,5 @@ pub mod experiment;
 pub mod export;
 pub mod map;
 pub mod plot;
+pub mod render;
 pub mod train;

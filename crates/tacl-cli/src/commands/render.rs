@@ -1,0 +1,193 @@
+//! `tacl render`: one trial of a run's deterministic policy (the deployed
+//! one, as `tacl eval` runs it), rendered by MuJoCo's own renderer with a
+//! camera that follows the robot, the trial's waypoints as markers coloured
+//! by how each segment ended, encoded to H.264 MP4.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use mujoco_rs::prelude::MjData;
+use tacl_eval::{EvalOptions, Protocol};
+use tacl_render::{FrameRenderer, Marker, Mp4Writer, View};
+use tacl_sim::{SegmentEnd, TaskSource, Trajectory, VecEnv};
+
+/// Arguments of `tacl render`.
+#[derive(clap::Args, Debug)]
+pub struct RenderArgs {
+    /// Run folder.
+    #[arg(long)]
+    pub run: PathBuf,
+    /// Checkpoint iteration (default: the newest that loads).
+    #[arg(long)]
+    pub checkpoint: Option<u64>,
+    /// Protocol whose trial to render: map-a-climb, hcl-max, hcl-levels,
+    /// approach or random-feasible.
+    #[arg(long, default_value = "random-feasible")]
+    pub protocol: String,
+    /// Which trial of the protocol (as `tacl eval` numbers them).
+    #[arg(long, default_value_t = 0)]
+    pub trial: usize,
+    /// Seed of the trials and the environment (as `tacl eval --seed`).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// The MP4 to write.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Frame width, pixels: even, [16, 640] (the model's offscreen buffer).
+    #[arg(long, default_value_t = 640)]
+    pub width: usize,
+    /// Frame height, pixels: even, [16, 480].
+    #[arg(long, default_value_t = 480)]
+    pub height: usize,
+    /// Frames per second of the video, [1, 50] (one frame every
+    /// round(50 / fps) policy steps of 0.02 s).
+    #[arg(long, default_value_t = 25.0)]
+    pub fps: f64,
+}
+
+/// Hands the one trial to the environment, every time it asks.
+struct OneTrial(Vec<[f32; 2]>);
+
+impl TaskSource for OneTrial {
+    fn next_task(&mut self, _env: usize, task: &mut Trajectory) -> tacl_sim::Result<()> {
+        task.id = 0;
+        task.level = None;
+        task.waypoints_m.clear();
+        task.waypoints_m.extend_from_slice(&self.0);
+        Ok(())
+    }
+}
+
+/// Marker colour of waypoint `k` (0 = the start) after the segment ends so far.
+fn colour(k: usize, ends: &[Option<SegmentEnd>]) -> [f32; 4] {
+    if k == 0 {
+        return [0.2, 0.4, 1.0, 1.0];
+    }
+    match ends.get(k - 1).copied().flatten() {
+        Some(SegmentEnd::Reached) => [0.1, 0.85, 0.2, 1.0],
+        Some(SegmentEnd::Timeout) => [1.0, 0.55, 0.0, 1.0],
+        Some(SegmentEnd::Fall) | Some(SegmentEnd::EpisodeEnd) => [0.9, 0.1, 0.1, 1.0],
+        None if ends.iter().take(k - 1).all(Option::is_some) => [1.0, 0.9, 0.1, 1.0],
+        None => [0.95, 0.95, 0.95, 1.0],
+    }
+}
+
+/// Runs `tacl render`.
+pub fn run(a: &RenderArgs) -> Result<()> {
+    let protocol = Protocol::parse(&a.protocol)?;
+    anyhow::ensure!(
+        a.fps.is_finite() && (1.0..=50.0).contains(&a.fps),
+        "--fps {} is outside [1, 50]",
+        a.fps
+    );
+    let run = tacl_train::export::load_run(&a.run, a.checkpoint)?;
+    let terrain = tacl_train::terrain::load_terrain(&run.config)?;
+    let opts = EvalOptions {
+        num_envs: 1,
+        num_threads: 1,
+        seed: a.seed,
+        progress: false,
+        ..Default::default()
+    };
+    let (map, trials) = tacl_eval::eval::build_trials(protocol, &run, &terrain, &opts)?;
+    let trial = trials.get(a.trial).with_context(|| {
+        format!(
+            "--trial {} is outside [0, {}) (the trials of {protocol} on this run)",
+            a.trial,
+            trials.len()
+        )
+    })?;
+    let mut cfg = run.config.effective_env();
+    cfg.episode.init_at_random_episode_length = false;
+    let dt_s = cfg.policy_dt_s();
+    let every = ((1.0 / dt_s) / a.fps).round().max(1.0) as usize;
+    let max_steps = (cfg.episode.episode_length_s / dt_s).ceil() as u64;
+    let robot = run.config.robot_spec()?;
+    let mut env = VecEnv::new(cfg, &robot, map.clone(), 1, 1, a.seed)?;
+    let mut source = OneTrial(trial.waypoints_m.clone());
+    env.reset(&mut source)?;
+    let model = env.terrain_model().models[0].clone();
+    let base = env.terrain_model().layout.base_body;
+    let mut renderer = FrameRenderer::new(&model, a.width, a.height, base, View::default())?;
+    if let Some(dir) = a.out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("{}: cannot create", dir.display()))?;
+    }
+    let mut video = Mp4Writer::create(&a.out, a.width, a.height, 1.0 / (dt_s * every as f64))?;
+    let mut shown = MjData::new(model.clone());
+    let w = &trial.waypoints_m;
+    let mut ends: Vec<Option<SegmentEnd>> = vec![None; w.len() - 1];
+    let bar = indicatif::ProgressBar::new(max_steps);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "render [{bar:30}] {pos}/{len} steps  {per_sec}  ETA {eta}",
+        )
+        .expect("valid template"),
+    );
+    let t0 = Instant::now();
+    let mut render_s = 0.0;
+    let (mut step, mut frames, mut outcome) = (0u64, 0usize, None);
+    loop {
+        if step.is_multiple_of(every as u64) || outcome.is_some() {
+            let d = env.data(0);
+            shown.qpos_mut().copy_from_slice(d.qpos());
+            shown.qvel_mut().copy_from_slice(d.qvel());
+            shown.forward();
+            let markers: Vec<Marker> = w
+                .iter()
+                .enumerate()
+                .map(|(k, p)| Marker {
+                    pos_m: [
+                        p[0] as f64,
+                        p[1] as f64,
+                        map.sample_bilinear(p[0], p[1]) as f64 + 0.05,
+                    ],
+                    radius_m: 0.08,
+                    rgba: colour(k, &ends),
+                })
+                .collect();
+            let tr = Instant::now();
+            let frame = renderer.render(&mut shown, &markers)?;
+            render_s += tr.elapsed().as_secs_f64();
+            video.write_frame(frame)?;
+            frames += 1;
+        }
+        if outcome.is_some() {
+            break;
+        }
+        let actions = run.ppo.act_deterministic(env.observations());
+        env.step(&actions, &mut source)?;
+        step += 1;
+        bar.set_position(step);
+        for s in env.segment_outcomes() {
+            if let Some(e) = ends.get_mut(s.segment as usize) {
+                *e = Some(s.end);
+            }
+        }
+        if let Some(e) = env.finished_episodes().first() {
+            outcome = Some(e.clone());
+        }
+    }
+    bar.finish_and_clear();
+    let n = video.finish()?;
+    let e = outcome.expect("the loop ends with the episode");
+    println!(
+        "{}: {n} frames ({:.1} s of episode) of trial {} of {protocol} at iteration {}: {} of {} goals{}",
+        a.out.display(),
+        step as f64 * dt_s,
+        a.trial,
+        run.iteration,
+        e.goals_reached,
+        e.num_goals,
+        if e.fell { ", fell" } else { "" }
+    );
+    println!(
+        "rendering {:.1} frames/s at {} x {} ({:.1} s in all)",
+        frames as f64 / render_s.max(1e-9),
+        a.width,
+        a.height,
+        t0.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
