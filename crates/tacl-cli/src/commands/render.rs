@@ -73,8 +73,48 @@ fn colour(k: usize, ends: &[Option<SegmentEnd>]) -> [f32; 4] {
     }
 }
 
+/// What a rendered trial came to.
+pub struct Rendered {
+    /// Frames written.
+    pub frames: usize,
+    /// Episode seconds shown.
+    pub episode_s: f64,
+    /// The checkpoint's iteration.
+    pub iteration: u64,
+    /// Goals reached, of how many.
+    pub goals: (u32, u32),
+    /// The episode ended in a fall.
+    pub fell: bool,
+    /// Frames/s of the renderer alone.
+    pub render_fps: f64,
+    /// Wall time in all, s.
+    pub wall_s: f64,
+}
+
 /// Runs `tacl render`.
 pub fn run(a: &RenderArgs) -> Result<()> {
+    let r = render_trial(a)?;
+    println!(
+        "{}: {} frames ({:.1} s of episode) of trial {} of {} at iteration {}: {} of {} goals{}",
+        a.out.display(),
+        r.frames,
+        r.episode_s,
+        a.trial,
+        a.protocol,
+        r.iteration,
+        r.goals.0,
+        r.goals.1,
+        if r.fell { ", fell" } else { "" }
+    );
+    println!(
+        "rendering {:.1} frames/s at {} x {} ({:.1} s in all)",
+        r.render_fps, a.width, a.height, r.wall_s
+    );
+    Ok(())
+}
+
+/// Renders the trial `a` names into `a.out`.
+pub fn render_trial(a: &RenderArgs) -> Result<Rendered> {
     let protocol = Protocol::parse(&a.protocol)?;
     anyhow::ensure!(
         a.fps.is_finite() && (1.0..=50.0).contains(&a.fps),
@@ -172,22 +212,13 @@ pub fn run(a: &RenderArgs) -> Result<()> {
     bar.finish_and_clear();
     let n = video.finish()?;
     let e = outcome.expect("the loop ends with the episode");
-    println!(
-        "{}: {n} frames ({:.1} s of episode) of trial {} of {protocol} at iteration {}: {} of {} goals{}",
-        a.out.display(),
-        step as f64 * dt_s,
-        a.trial,
-        run.iteration,
-        e.goals_reached,
-        e.num_goals,
-        if e.fell { ", fell" } else { "" }
-    );
-    println!(
-        "rendering {:.1} frames/s at {} x {} ({:.1} s in all)",
-        frames as f64 / render_s.max(1e-9),
-        a.width,
-        a.height,
-        t0.elapsed().as_secs_f64()
-    );
-    Ok(())
+    Ok(Rendered {
+        frames: n,
+        episode_s: step as f64 * dt_s,
+        iteration: run.iteration,
+        goals: (e.goals_reached, e.num_goals),
+        fell: e.fell,
+        render_fps: frames as f64 / render_s.max(1e-9),
+        wall_s: t0.elapsed().as_secs_f64(),
+    })
 }
