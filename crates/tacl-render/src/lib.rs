@@ -7,6 +7,7 @@
 
 pub mod error;
 pub mod frame;
+pub mod overlay;
 pub mod video;
 
 pub use error::{RenderError, Result};

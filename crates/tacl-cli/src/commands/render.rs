@@ -1,7 +1,8 @@
 //! `tacl render`: one trial of a run's deterministic policy (the deployed
 //! one, as `tacl eval` runs it), rendered by MuJoCo's own renderer with a
-//! camera that follows the robot, the trial's waypoints as markers coloured
-//! by how each segment ended, encoded to H.264 MP4.
+//! camera that follows the robot, the trial's waypoints and segments as
+//! markers coloured by how each segment ended, a text overlay (run,
+//! iteration, trial, time, commanded speed, outcome), encoded to H.264 MP4.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -91,6 +92,46 @@ pub struct Rendered {
     pub wall_s: f64,
 }
 
+/// The waypoints (spheres) and the segments between them (dots every
+/// 0.2 m), each coloured by how it ended so far.
+fn markers(
+    w: &[[f32; 2]],
+    ends: &[Option<SegmentEnd>],
+    map: &tacl_terrain::HeightMap,
+) -> Vec<Marker> {
+    let at =
+        |x: f32, y: f32, lift: f64| [x as f64, y as f64, map.sample_bilinear(x, y) as f64 + lift];
+    let mut out: Vec<Marker> = w
+        .iter()
+        .enumerate()
+        .map(|(k, p)| Marker {
+            pos_m: at(p[0], p[1], 0.05),
+            radius_m: 0.08,
+            rgba: colour(k, ends),
+        })
+        .collect();
+    for (i, s) in w.windows(2).enumerate() {
+        let len = (s[1][0] - s[0][0]).hypot(s[1][1] - s[0][1]);
+        let n = (len / 0.2).floor() as usize;
+        let mut rgba = colour(i + 1, ends);
+        rgba[3] = 0.8;
+        for j in 1..n {
+            let t = j as f32 / n as f32;
+            let (x, y) = (
+                s[0][0] + t * (s[1][0] - s[0][0]),
+                s[0][1] + t * (s[1][1] - s[0][1]),
+            );
+            out.push(Marker {
+                pos_m: at(x, y, 0.03),
+                radius_m: 0.025,
+                rgba,
+            });
+        }
+    }
+    out.truncate(tacl_render::frame::MAX_MARKERS);
+    out
+}
+
 /// Runs `tacl render`.
 pub fn run(a: &RenderArgs) -> Result<()> {
     let r = render_trial(a)?;
@@ -167,30 +208,41 @@ pub fn render_trial(a: &RenderArgs) -> Result<Rendered> {
     );
     let t0 = Instant::now();
     let mut render_s = 0.0;
-    let (mut step, mut frames, mut outcome) = (0u64, 0usize, None);
+    let (mut step, mut frames) = (0u64, 0usize);
+    let mut outcome: Option<tacl_sim::EpisodeInfo> = None;
     loop {
         if step.is_multiple_of(every as u64) || outcome.is_some() {
             let d = env.data(0);
             shown.qpos_mut().copy_from_slice(d.qpos());
             shown.qvel_mut().copy_from_slice(d.qvel());
             shown.forward();
-            let markers: Vec<Marker> = w
-                .iter()
-                .enumerate()
-                .map(|(k, p)| Marker {
-                    pos_m: [
-                        p[0] as f64,
-                        p[1] as f64,
-                        map.sample_bilinear(p[0], p[1]) as f64 + 0.05,
-                    ],
-                    radius_m: 0.08,
-                    rgba: colour(k, &ends),
-                })
-                .collect();
+            let markers = markers(w, &ends, &map);
             let tr = Instant::now();
-            let frame = renderer.render(&mut shown, &markers)?;
+            let mut frame = renderer.render(&mut shown, &markers)?.to_vec();
             render_s += tr.elapsed().as_secs_f64();
-            video.write_frame(frame)?;
+            let status = match &outcome {
+                Some(e) if e.fell => format!("fell, {} of {} goals", e.goals_reached, e.num_goals),
+                Some(e) => format!("ended, {} of {} goals", e.goals_reached, e.num_goals),
+                None => format!(
+                    "{} of {} goals",
+                    ends.iter()
+                        .filter(|e| **e == Some(SegmentEnd::Reached))
+                        .count(),
+                    ends.len()
+                ),
+            };
+            let lines = [
+                format!("{}  iteration {}", a.run.display(), run.iteration),
+                format!(
+                    "{protocol} trial {}  t {:.1} s",
+                    a.trial,
+                    step as f64 * dt_s
+                ),
+                format!("command {:.2} m/s  {status}", env.command(0)),
+            ];
+            let px = (a.height as f32 / 28.0).clamp(8.0, 22.0);
+            tacl_render::overlay::draw_lines(&mut frame, a.width, &lines, px);
+            video.write_frame(&frame)?;
             frames += 1;
         }
         if outcome.is_some() {

@@ -1,0 +1,75 @@
+//! Text drawn into a frame (run, iteration, trial, time, command, outcome):
+//! DejaVu Sans (embedded, as in tacl-plot) rasterised by ab_glyph, white on a
+//! dark band so it reads over any terrain.
+
+use ab_glyph::{Font, FontRef, PxScale, ScaleFont, point};
+
+static FONT: &[u8] = include_bytes!("../../../assets/fonts/DejaVuSans.ttf");
+
+/// Draws `lines` at the top left of an RGB frame (`width` pixels a row, top
+/// row first), `px` pixels high each.
+pub fn draw_lines(rgb: &mut [u8], width: usize, lines: &[String], px: f32) {
+    let font = FontRef::try_from_slice(FONT).expect("the embedded font parses");
+    let scaled = font.as_scaled(PxScale::from(px));
+    let height = rgb.len() / (3 * width);
+    let line_h = (px * 1.2).ceil() as usize;
+    let band_h = (line_h * lines.len() + 6).min(height);
+    let band_w = lines
+        .iter()
+        .map(|l| {
+            l.chars()
+                .map(|c| scaled.h_advance(font.glyph_id(c)))
+                .sum::<f32>()
+        })
+        .fold(0.0f32, f32::max)
+        .ceil() as usize
+        + 12;
+    // Darken the band behind the text.
+    for y in 0..band_h {
+        for x in 0..band_w.min(width) {
+            for v in &mut rgb[(y * width + x) * 3..(y * width + x) * 3 + 3] {
+                *v /= 3;
+            }
+        }
+    }
+    for (k, line) in lines.iter().enumerate() {
+        let mut x = 6.0;
+        let baseline = 3.0 + (k * line_h) as f32 + scaled.ascent();
+        for c in line.chars() {
+            let id = font.glyph_id(c);
+            let glyph = id.with_scale_and_position(PxScale::from(px), point(x, baseline));
+            x += scaled.h_advance(id);
+            let Some(outline) = font.outline_glyph(glyph) else {
+                continue;
+            };
+            let b = outline.px_bounds();
+            outline.draw(|gx, gy, cov| {
+                let (px_x, px_y) = (b.min.x as i64 + gx as i64, b.min.y as i64 + gy as i64);
+                if px_x < 0 || px_y < 0 || px_x as usize >= width || px_y as usize >= height {
+                    return;
+                }
+                let i = (px_y as usize * width + px_x as usize) * 3;
+                for v in &mut rgb[i..i + 3] {
+                    *v = (*v as f32 * (1.0 - cov) + 255.0 * cov) as u8;
+                }
+            });
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn text_lights_pixels_in_its_band_only() {
+        let (w, h) = (200, 100);
+        let mut rgb = vec![90u8; w * h * 3];
+        draw_lines(&mut rgb, w, &["iteration 1500".into()], 14.0);
+        let px = |x: usize, y: usize| rgb[(y * w + x) * 3];
+        let bright = (0..20).flat_map(|y| (0..120).map(move |x| (x, y)));
+        assert!(bright.filter(|&(x, y)| px(x, y) > 200).count() > 30);
+        assert_eq!(px(150, 80), 90, "below the band the frame is untouched");
+        assert_eq!(px(2, 2), 30, "the band is darkened");
+    }
+}
