@@ -172,6 +172,30 @@ fn render_writes_an_mp4_of_one_trial_and_refuses_a_trial_out_of_range() {
         "{}",
         text(&o)
     );
+    // `tacl eval --video` keeps the first trials as videos.
+    let pc = dir.path().join("pc.toml");
+    std::fs::write(&pc, "random_trials = 2\n").unwrap();
+    let vids = dir.path().join("vids");
+    let o = tacl(&[
+        "eval",
+        "--run",
+        r,
+        "--protocol",
+        "random-feasible",
+        "--protocol-config",
+        pc.to_str().unwrap(),
+        "--envs",
+        "2",
+        "--threads",
+        "1",
+        "--video",
+        vids.to_str().unwrap(),
+        "--videos",
+        "1",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(vids.join("trial-0.mp4").is_file());
+    assert!(!vids.join("trial-1.mp4").exists());
     let mut bad = args.to_vec();
     bad[6] = "4000";
     let o = tacl(&bad);

@@ -32,11 +32,23 @@ pub struct EvalArgs {
     /// Seed of the trials and environments.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Also render the first `--videos` trials as MP4s into this folder
+    /// (`trial-<k>.mp4`, 480 x 360; see `tacl render`).
+    #[arg(long)]
+    pub video: Option<PathBuf>,
+    /// How many trials `--video` renders. Range [1, 100].
+    #[arg(long, default_value_t = 3, requires = "video")]
+    pub videos: usize,
 }
 
 /// Runs `tacl eval`.
 pub fn run(a: &EvalArgs) -> Result<()> {
     let protocol = Protocol::parse(&a.protocol)?;
+    anyhow::ensure!(
+        (1..=100).contains(&a.videos),
+        "--videos {} is outside [1, 100]",
+        a.videos
+    );
     let pc = match &a.protocol_config {
         Some(p) => {
             let text =
@@ -107,6 +119,32 @@ pub fn run(a: &EvalArgs) -> Result<()> {
     }
     if let Some(p) = &a.json {
         tacl_eval::write_json(p, &r)?;
+    }
+    if let Some(dir) = &a.video {
+        // Each video replays its trial alone, on one environment: its outcome
+        // is printed, and can differ from the trial's within the evaluation
+        // (another environment's randomisation).
+        for k in 0..a.videos.min(r.success.trials as usize) {
+            let args = super::render::RenderArgs {
+                run: a.run.clone(),
+                checkpoint: Some(r.iteration),
+                protocol: a.protocol.clone(),
+                trial: k,
+                seed: a.seed,
+                out: dir.join(format!("trial-{k}.mp4")),
+                width: 480,
+                height: 360,
+                fps: 25.0,
+            };
+            let v = super::render::render_trial(&args)?;
+            println!(
+                "  video {}: {} of {} goals{}",
+                args.out.display(),
+                v.goals.0,
+                v.goals.1,
+                if v.fell { ", fell" } else { "" }
+            );
+        }
     }
     Ok(())
 }
