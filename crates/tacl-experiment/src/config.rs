@@ -41,6 +41,10 @@ pub struct ExperimentConfig {
     pub eval_seed: u64,
     /// Protocol sizes.
     pub protocol: ProtocolConfig,
+    /// Render a clip per method for the report (trial 0 of the headline
+    /// protocol at the first seed's last checkpoint, `figures/videos/`).
+    /// Without the rendering libraries the report says so and goes on.
+    pub videos: bool,
     /// A training configuration file the runs start from (relative to the
     /// experiment file); `[train]` then overrides its fields.
     pub base_config: Option<PathBuf>,
@@ -64,6 +68,7 @@ impl Default for ExperimentConfig {
             eval_envs: 256,
             eval_seed: 1,
             protocol: ProtocolConfig::default(),
+            videos: true,
             base_config: None,
             train: toml::Table::new(),
         }

@@ -86,10 +86,27 @@ random_trials = 8
         "no start set: {figs:?}"
     );
     assert!(report.contains("| tacl-seed1, 0 (start) |"), "{report}");
-    for f in &figs {
+    for f in figs.iter().filter(|f| f.ends_with(".png")) {
         let p = out.join("figures").join(f);
         let img = image::open(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
         assert!(img.width() > 100 && img.height() > 100);
+    }
+    // A clip per method, linked from the report, with its still.
+    assert!(report.contains("## Videos"), "{report}");
+    let clips: Vec<String> = std::fs::read_dir(out.join("figures/videos"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    for m in ["tacl-seed1", "tacl-nocvae-seed1"] {
+        assert!(
+            clips
+                .iter()
+                .any(|c| c.starts_with(m) && c.ends_with(".mp4"))
+                && clips
+                    .iter()
+                    .any(|c| c.starts_with(m) && c.ends_with(".png")),
+            "no clip of {m}: {clips:?}"
+        );
     }
     assert!(report.contains("| tacl-nocvae |"), "{report}");
     // The task set by crossed height, per update: shares that add up to 100 %.

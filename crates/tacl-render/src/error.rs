@@ -30,6 +30,15 @@ pub enum RenderError {
     /// Rendering a frame failed.
     #[error("rendering failed: {0}")]
     Frame(String),
+    /// The run, its checkpoint or its map.
+    #[error(transparent)]
+    Train(#[from] tacl_train::TrainError),
+    /// The protocol's trials.
+    #[error(transparent)]
+    Eval(#[from] tacl_eval::EvalError),
+    /// The simulator.
+    #[error(transparent)]
+    Sim(#[from] tacl_sim::SimError),
 }
 
 /// Result alias of the renderer crate.

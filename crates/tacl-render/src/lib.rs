@@ -8,6 +8,7 @@
 pub mod error;
 pub mod frame;
 pub mod overlay;
+pub mod trial;
 pub mod video;
 
 pub use error::{RenderError, Result};

@@ -61,41 +61,5 @@ pub fn run(a: &DemoArgs) -> Result<()> {
         );
     }
     println!("report: {}", a.out.join("report.md").display());
-    video_of_the_final_policy(a, &cfg);
     Ok(())
-}
-
-/// One video of the final TACL policy on the headline protocol, trial 0
-/// (`out/demo/videos/`). Rendering is optional: without its libraries the
-/// demo says what to install and goes on.
-fn video_of_the_final_policy(a: &DemoArgs, cfg: &ExperimentConfig) {
-    let Some(run) = cfg.runs().ok().and_then(|r| r.into_iter().next()) else {
-        return;
-    };
-    let args = super::render::RenderArgs {
-        run: a.out.join("runs").join(&run.name),
-        checkpoint: None,
-        protocol: cfg
-            .protocols
-            .first()
-            .map_or("map-a-climb".into(), |p| p.name().into()),
-        trial: 0,
-        seed: cfg.eval_seed,
-        out: a.out.join("videos").join(format!("{}-final.mp4", run.name)),
-        width: 480,
-        height: 360,
-        fps: 25.0,
-    };
-    match super::render::render_trial(&args) {
-        Ok(r) => println!(
-            "video: {} ({} frames, trial 0 of {}: {} of {} goals{})",
-            args.out.display(),
-            r.frames,
-            args.protocol,
-            r.goals.0,
-            r.goals.1,
-            if r.fell { ", fell" } else { "" }
-        ),
-        Err(e) => eprintln!("warning: no video of the final policy: {e:#}"),
-    }
 }

@@ -5,13 +5,10 @@
 //! iteration, trial, time, commanded speed, outcome), encoded to H.264 MP4.
 
 use std::path::PathBuf;
-use std::time::Instant;
 
-use anyhow::{Context, Result};
-use mujoco_rs::prelude::MjData;
-use tacl_eval::{EvalOptions, Protocol};
-use tacl_render::{FrameRenderer, Marker, Mp4Writer, View};
-use tacl_sim::{SegmentEnd, TaskSource, Trajectory, VecEnv};
+use anyhow::Result;
+use tacl_eval::Protocol;
+use tacl_render::trial::{Rendered, TrialVideo, render_trial as render};
 
 /// Arguments of `tacl render`.
 #[derive(clap::Args, Debug)]
@@ -47,91 +44,6 @@ pub struct RenderArgs {
     pub fps: f64,
 }
 
-/// Hands the one trial to the environment, every time it asks.
-struct OneTrial(Vec<[f32; 2]>);
-
-impl TaskSource for OneTrial {
-    fn next_task(&mut self, _env: usize, task: &mut Trajectory) -> tacl_sim::Result<()> {
-        task.id = 0;
-        task.level = None;
-        task.waypoints_m.clear();
-        task.waypoints_m.extend_from_slice(&self.0);
-        Ok(())
-    }
-}
-
-/// Marker colour of waypoint `k` (0 = the start) after the segment ends so far.
-fn colour(k: usize, ends: &[Option<SegmentEnd>]) -> [f32; 4] {
-    if k == 0 {
-        return [0.2, 0.4, 1.0, 1.0];
-    }
-    match ends.get(k - 1).copied().flatten() {
-        Some(SegmentEnd::Reached) => [0.1, 0.85, 0.2, 1.0],
-        Some(SegmentEnd::Timeout) => [1.0, 0.55, 0.0, 1.0],
-        Some(SegmentEnd::Fall) | Some(SegmentEnd::EpisodeEnd) => [0.9, 0.1, 0.1, 1.0],
-        None if ends.iter().take(k - 1).all(Option::is_some) => [1.0, 0.9, 0.1, 1.0],
-        None => [0.95, 0.95, 0.95, 1.0],
-    }
-}
-
-/// What a rendered trial came to.
-pub struct Rendered {
-    /// Frames written.
-    pub frames: usize,
-    /// Episode seconds shown.
-    pub episode_s: f64,
-    /// The checkpoint's iteration.
-    pub iteration: u64,
-    /// Goals reached, of how many.
-    pub goals: (u32, u32),
-    /// The episode ended in a fall.
-    pub fell: bool,
-    /// Frames/s of the renderer alone.
-    pub render_fps: f64,
-    /// Wall time in all, s.
-    pub wall_s: f64,
-}
-
-/// The waypoints (spheres) and the segments between them (dots every
-/// 0.2 m), each coloured by how it ended so far.
-fn markers(
-    w: &[[f32; 2]],
-    ends: &[Option<SegmentEnd>],
-    map: &tacl_terrain::HeightMap,
-) -> Vec<Marker> {
-    let at =
-        |x: f32, y: f32, lift: f64| [x as f64, y as f64, map.sample_bilinear(x, y) as f64 + lift];
-    let mut out: Vec<Marker> = w
-        .iter()
-        .enumerate()
-        .map(|(k, p)| Marker {
-            pos_m: at(p[0], p[1], 0.05),
-            radius_m: 0.08,
-            rgba: colour(k, ends),
-        })
-        .collect();
-    for (i, s) in w.windows(2).enumerate() {
-        let len = (s[1][0] - s[0][0]).hypot(s[1][1] - s[0][1]);
-        let n = (len / 0.2).floor() as usize;
-        let mut rgba = colour(i + 1, ends);
-        rgba[3] = 0.8;
-        for j in 1..n {
-            let t = j as f32 / n as f32;
-            let (x, y) = (
-                s[0][0] + t * (s[1][0] - s[0][0]),
-                s[0][1] + t * (s[1][1] - s[0][1]),
-            );
-            out.push(Marker {
-                pos_m: at(x, y, 0.03),
-                radius_m: 0.025,
-                rgba,
-            });
-        }
-    }
-    out.truncate(tacl_render::frame::MAX_MARKERS);
-    out
-}
-
 /// Runs `tacl render`.
 pub fn run(a: &RenderArgs) -> Result<()> {
     let r = render_trial(a)?;
@@ -156,121 +68,16 @@ pub fn run(a: &RenderArgs) -> Result<()> {
 
 /// Renders the trial `a` names into `a.out`.
 pub fn render_trial(a: &RenderArgs) -> Result<Rendered> {
-    let protocol = Protocol::parse(&a.protocol)?;
-    anyhow::ensure!(
-        a.fps.is_finite() && (1.0..=50.0).contains(&a.fps),
-        "--fps {} is outside [1, 50]",
-        a.fps
-    );
-    let run = tacl_train::export::load_run(&a.run, a.checkpoint)?;
-    let terrain = tacl_train::terrain::load_terrain(&run.config)?;
-    let opts = EvalOptions {
-        num_envs: 1,
-        num_threads: 1,
+    Ok(render(&TrialVideo {
+        run: a.run.clone(),
+        checkpoint: a.checkpoint,
+        protocol: Protocol::parse(&a.protocol)?,
+        trial: a.trial,
         seed: a.seed,
-        progress: false,
-        ..Default::default()
-    };
-    let (map, trials) = tacl_eval::eval::build_trials(protocol, &run, &terrain, &opts)?;
-    let trial = trials.get(a.trial).with_context(|| {
-        format!(
-            "--trial {} is outside [0, {}) (the trials of {protocol} on this run)",
-            a.trial,
-            trials.len()
-        )
-    })?;
-    let mut cfg = run.config.effective_env();
-    cfg.episode.init_at_random_episode_length = false;
-    let dt_s = cfg.policy_dt_s();
-    let every = ((1.0 / dt_s) / a.fps).round().max(1.0) as usize;
-    let max_steps = (cfg.episode.episode_length_s / dt_s).ceil() as u64;
-    let robot = run.config.robot_spec()?;
-    let mut env = VecEnv::new(cfg, &robot, map.clone(), 1, 1, a.seed)?;
-    let mut source = OneTrial(trial.waypoints_m.clone());
-    env.reset(&mut source)?;
-    let model = env.terrain_model().models[0].clone();
-    let base = env.terrain_model().layout.base_body;
-    let mut renderer = FrameRenderer::new(&model, a.width, a.height, base, View::default())?;
-    if let Some(dir) = a.out.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir)
-            .with_context(|| format!("{}: cannot create", dir.display()))?;
-    }
-    let mut video = Mp4Writer::create(&a.out, a.width, a.height, 1.0 / (dt_s * every as f64))?;
-    let mut shown = MjData::new(model.clone());
-    let w = &trial.waypoints_m;
-    let mut ends: Vec<Option<SegmentEnd>> = vec![None; w.len() - 1];
-    let bar = indicatif::ProgressBar::new(max_steps);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "render [{bar:30}] {pos}/{len} steps  {per_sec}  ETA {eta}",
-        )
-        .expect("valid template"),
-    );
-    let t0 = Instant::now();
-    let mut render_s = 0.0;
-    let (mut step, mut frames) = (0u64, 0usize);
-    let mut outcome: Option<tacl_sim::EpisodeInfo> = None;
-    loop {
-        if step.is_multiple_of(every as u64) || outcome.is_some() {
-            let d = env.data(0);
-            shown.qpos_mut().copy_from_slice(d.qpos());
-            shown.qvel_mut().copy_from_slice(d.qvel());
-            shown.forward();
-            let markers = markers(w, &ends, &map);
-            let tr = Instant::now();
-            let mut frame = renderer.render(&mut shown, &markers)?.to_vec();
-            render_s += tr.elapsed().as_secs_f64();
-            let status = match &outcome {
-                Some(e) if e.fell => format!("fell, {} of {} goals", e.goals_reached, e.num_goals),
-                Some(e) => format!("ended, {} of {} goals", e.goals_reached, e.num_goals),
-                None => format!(
-                    "{} of {} goals",
-                    ends.iter()
-                        .filter(|e| **e == Some(SegmentEnd::Reached))
-                        .count(),
-                    ends.len()
-                ),
-            };
-            let lines = [
-                format!("{}  iteration {}", a.run.display(), run.iteration),
-                format!(
-                    "{protocol} trial {}  t {:.1} s",
-                    a.trial,
-                    step as f64 * dt_s
-                ),
-                format!("command {:.2} m/s  {status}", env.command(0)),
-            ];
-            let px = (a.height as f32 / 28.0).clamp(8.0, 22.0);
-            tacl_render::overlay::draw_lines(&mut frame, a.width, &lines, px);
-            video.write_frame(&frame)?;
-            frames += 1;
-        }
-        if outcome.is_some() {
-            break;
-        }
-        let actions = run.ppo.act_deterministic(env.observations());
-        env.step(&actions, &mut source)?;
-        step += 1;
-        bar.set_position(step);
-        for s in env.segment_outcomes() {
-            if let Some(e) = ends.get_mut(s.segment as usize) {
-                *e = Some(s.end);
-            }
-        }
-        if let Some(e) = env.finished_episodes().first() {
-            outcome = Some(e.clone());
-        }
-    }
-    bar.finish_and_clear();
-    let n = video.finish()?;
-    let e = outcome.expect("the loop ends with the episode");
-    Ok(Rendered {
-        frames: n,
-        episode_s: step as f64 * dt_s,
-        iteration: run.iteration,
-        goals: (e.goals_reached, e.num_goals),
-        fell: e.fell,
-        render_fps: frames as f64 / render_s.max(1e-9),
-        wall_s: t0.elapsed().as_secs_f64(),
-    })
+        out: a.out.clone(),
+        width: a.width,
+        height: a.height,
+        fps: a.fps,
+        still: None,
+    })?)
 }

@@ -6,6 +6,7 @@ mod common;
 mod curriculum;
 mod curves;
 mod results;
+mod videos;
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -101,6 +102,9 @@ pub fn write(cfg: &ExperimentConfig, layout: &Layout, runs: &[RunSpec]) -> Resul
     curves::protocol_figures(&ctx, &mut md)?;
     curriculum::section(&ctx, &mut md)?;
     ablation::section(&ctx, &mut md);
+    if cfg.videos {
+        videos::section(&ctx, &mut md);
+    }
     let _ = writeln!(
         md,
         "Every number above comes from `evals/<run>/<protocol>-<iteration>.json`; runs are in `runs/`."
