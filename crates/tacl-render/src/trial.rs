@@ -165,6 +165,7 @@ pub fn render_trial(a: &TrialVideo) -> Result<Rendered> {
     let model = env.terrain_model().models[0].clone();
     let base = env.terrain_model().layout.base_body;
     let mut renderer = FrameRenderer::new(&model, a.width, a.height, base, View::default())?;
+    crate::video::check_size(a.width, a.height)?;
     if let Some(dir) = a.out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir)
             .map_err(|e| RenderError::Encoder(format!("{}: cannot create: {e}", dir.display())))?;
@@ -182,7 +183,7 @@ pub fn render_trial(a: &TrialVideo) -> Result<Rendered> {
     );
     let t0 = Instant::now();
     let mut render_s = 0.0;
-    let (mut step, mut frames) = (0u64, 0usize);
+    let mut step = 0u64;
     let mut outcome: Option<tacl_sim::EpisodeInfo> = None;
     let mut still: Option<Vec<u8>> = None;
     loop {
@@ -223,7 +224,6 @@ pub fn render_trial(a: &TrialVideo) -> Result<Rendered> {
             {
                 still = Some(frame);
             }
-            frames += 1;
         }
         if outcome.is_some() {
             break;
@@ -256,7 +256,7 @@ pub fn render_trial(a: &TrialVideo) -> Result<Rendered> {
         iteration: run.iteration,
         goals: (e.goals_reached, e.num_goals),
         fell: e.fell,
-        render_fps: frames as f64 / render_s.max(1e-9),
+        render_fps: n as f64 / render_s.max(1e-9),
         wall_s: t0.elapsed().as_secs_f64(),
     })
 }

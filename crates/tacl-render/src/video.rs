@@ -9,6 +9,17 @@ use std::process::{Child, ChildStdin, Command, Stdio};
 
 use crate::error::{RenderError, Result};
 
+/// Refuses a frame size H.264 in yuv420p cannot hold (odd sides).
+pub fn check_size(width: usize, height: usize) -> Result<()> {
+    if width % 2 == 1 || height % 2 == 1 {
+        return Err(RenderError::Config {
+            field: "--width/--height".into(),
+            reason: format!("{width} x {height}: H.264 in yuv420p needs even sizes"),
+        });
+    }
+    Ok(())
+}
+
 /// An MP4 being written.
 pub struct Mp4Writer {
     child: Option<Child>,
@@ -40,12 +51,7 @@ impl Mp4Writer {
                 reason: format!("{fps} is outside [1, 240]"),
             });
         }
-        if width % 2 == 1 || height % 2 == 1 {
-            return Err(RenderError::Config {
-                field: "--width/--height".into(),
-                reason: format!("{width} x {height}: H.264 in yuv420p needs even sizes"),
-            });
-        }
+        check_size(width, height)?;
         let name = out
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())

@@ -437,9 +437,8 @@ pub fn load_npy(path: &Path) -> Result<HeightMap> {
             format!("array has shape {shape:?}: expected 2 dimensions (ny, nx)"),
         ));
     }
-    let (ny, nx) = (shape[0] as usize, shape[1] as usize);
+    let (rows, cols) = (shape[0] as usize, shape[1] as usize);
     let fortran = npy.order() == npyz::Order::Fortran;
-    let xy = sidecar.axis_order == AxisOrder::Xy;
     let descr = npy.dtype().descr();
     let corrupt = |e: std::io::Error| TerrainError::format(path, format!("corrupt .npy data: {e}"));
     let item = match descr.as_str() {
@@ -447,22 +446,19 @@ pub fn load_npy(path: &Path) -> Result<HeightMap> {
         "'<i2'" => 2,
         _ => 4,
     };
-    // Header: magic (6), version (2), length (2 bytes in version 1, else 4).
-    let (len_at, len_bytes) = if bytes.get(6) == Some(&1) {
-        (8, 2)
-    } else {
-        (8, 4)
-    };
+    // Header: magic (6), version (2), its length (little-endian, 2 bytes in
+    // version 1, else 4), the header.
+    let len_bytes = if bytes.get(6) == Some(&1) { 2 } else { 4 };
     let header_len = bytes
-        .get(len_at..len_at + len_bytes)
+        .get(8..8 + len_bytes)
         .map(|b| b.iter().rev().fold(0usize, |a, &x| a * 256 + x as usize))
         .unwrap_or(0);
-    let want = len_at + len_bytes + header_len + nx * ny * item;
+    let want = 8 + len_bytes + header_len + rows * cols * item;
     if bytes.len() > want {
         return Err(TerrainError::format(
             path,
             format!(
-                "{} bytes after the array's data ({nx} x {ny} values): not one array",
+                "{} bytes after the array's data ({rows} x {cols} values): not one array",
                 bytes.len() - want
             ),
         ));
@@ -507,18 +503,24 @@ pub fn load_npy(path: &Path) -> Result<HeightMap> {
         }
     };
     if fortran {
-        // Column-major on disk: element (r, c) is at c * ny + r.
-        let cm = heights;
-        heights = (0..ny * nx).map(|i| cm[(i % nx) * ny + i / nx]).collect();
+        // Column-major on disk: the row-major array of the transposed shape.
+        heights = transpose(&heights, cols, rows);
     }
-    if xy {
-        // The array's rows are x: the grid has `shape[0]` columns.
-        let (gx, gy) = (ny, nx);
-        let rx = heights;
-        heights = (0..gx * gy).map(|i| rx[(i % gx) * gy + i / gx]).collect();
-        return map_from_sidecar(path, &sidecar, gx, gy, heights);
-    }
+    // Grid rows are y: the array's rows unless it is indexed [ix, iy].
+    let (nx, ny) = if sidecar.axis_order == AxisOrder::Xy {
+        heights = transpose(&heights, rows, cols);
+        (rows, cols)
+    } else {
+        (cols, rows)
+    };
     map_from_sidecar(path, &sidecar, nx, ny, heights)
+}
+
+/// The row-major `cols x rows` transpose of the row-major `rows x cols` `v`.
+fn transpose(v: &[f32], rows: usize, cols: usize) -> Vec<f32> {
+    (0..rows * cols)
+        .map(|k| v[(k % rows) * cols + k / rows])
+        .collect()
 }
 
 /// Writes an n-d `.npy` array of `values` (row-major), atomically.

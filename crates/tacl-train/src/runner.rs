@@ -297,8 +297,8 @@ fn resume(
                 );
                 if let Some((n, _)) = newest.as_ref().filter(|(n, _)| *n > it) {
                     eprintln!(
-                        "  (the newest checkpoint, after {n} iterations, is off the save interval of \
-                         {save_interval}: iterations {it}..{n} are recomputed, exactly as before)"
+                        "  (the newest checkpoint is after {n} iterations: iterations {it}..{n} are \
+                         recomputed, exactly as before)"
                     );
                 }
                 return Ok(Some(state));

@@ -9,39 +9,16 @@ use std::path::Path;
 use tacl_learn::tch::{Kind, Tensor};
 use tacl_train::{TrainConfig, TrainOptions, train};
 
-/// 8 environments on one thread, small networks, a flat 8 m map, a
-/// checkpoint every 2 iterations.
+mod common;
+
+/// The runner tests' small run (a checkpoint every 2 iterations), for 6
+/// iterations, every checkpoint kept.
 fn tiny() -> TrainConfig {
-    toml::from_str(
-        r#"
-        seed = 11
-        [map]
-        preset = "flat"
-        flat_size_m = [8.0, 8.0]
-        [runner]
-        num_envs = 8
-        num_threads = 1
-        steps_per_env = 8
-        max_iterations = 6
-        save_interval = 2
-        keep_checkpoints = 0
-        progress = false
-        [tasks.sampler]
-        num_waypoints = 3
-        [env.episode]
-        episode_length_s = 0.4
-        [policy]
-        actor_hidden = [32, 32]
-        critic_hidden = [32, 32]
-        scan_encoder = [16, 8]
-        priv_encoder = [16, 8]
-        estimator_hidden = [16]
-        [ppo]
-        mini_batches = 2
-        learning_epochs = 2
-        "#,
-    )
-    .unwrap()
+    let mut c = common::tiny_config();
+    c.seed = 11;
+    c.runner.max_iterations = 6;
+    c.runner.keep_checkpoints = 0;
+    c
 }
 
 /// libtorch's generator is global to the process: runs take turns.

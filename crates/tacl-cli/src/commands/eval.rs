@@ -125,18 +125,19 @@ pub fn run(a: &EvalArgs) -> Result<()> {
         // is printed, and can differ from the trial's within the evaluation
         // (another environment's randomisation).
         for k in 0..a.videos.min(r.success.trials as usize) {
-            let args = super::render::RenderArgs {
+            let args = tacl_render::trial::TrialVideo {
                 run: a.run.clone(),
                 checkpoint: Some(r.iteration),
-                protocol: a.protocol.clone(),
+                protocol,
                 trial: k,
                 seed: a.seed,
                 out: dir.join(format!("trial-{k}.mp4")),
                 width: 480,
                 height: 360,
                 fps: 25.0,
+                still: None,
             };
-            let v = super::render::render_trial(&args)?;
+            let v = tacl_render::trial::render_trial(&args)?;
             println!(
                 "  video {}: {} of {} goals{}",
                 args.out.display(),

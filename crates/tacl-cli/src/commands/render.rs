@@ -8,7 +8,7 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use tacl_eval::Protocol;
-use tacl_render::trial::{Rendered, TrialVideo, render_trial as render};
+use tacl_render::trial::{TrialVideo, render_trial};
 
 /// Arguments of `tacl render`.
 #[derive(clap::Args, Debug)]
@@ -46,7 +46,18 @@ pub struct RenderArgs {
 
 /// Runs `tacl render`.
 pub fn run(a: &RenderArgs) -> Result<()> {
-    let r = render_trial(a)?;
+    let r = render_trial(&TrialVideo {
+        run: a.run.clone(),
+        checkpoint: a.checkpoint,
+        protocol: Protocol::parse(&a.protocol)?,
+        trial: a.trial,
+        seed: a.seed,
+        out: a.out.clone(),
+        width: a.width,
+        height: a.height,
+        fps: a.fps,
+        still: None,
+    })?;
     println!(
         "{}: {} frames ({:.1} s of episode) of trial {} of {} at iteration {}: {} of {} goals{}",
         a.out.display(),
@@ -64,20 +75,4 @@ pub fn run(a: &RenderArgs) -> Result<()> {
         r.render_fps, a.width, a.height, r.wall_s
     );
     Ok(())
-}
-
-/// Renders the trial `a` names into `a.out`.
-pub fn render_trial(a: &RenderArgs) -> Result<Rendered> {
-    Ok(render(&TrialVideo {
-        run: a.run.clone(),
-        checkpoint: a.checkpoint,
-        protocol: Protocol::parse(&a.protocol)?,
-        trial: a.trial,
-        seed: a.seed,
-        out: a.out.clone(),
-        width: a.width,
-        height: a.height,
-        fps: a.fps,
-        still: None,
-    })?)
 }
