@@ -31,6 +31,8 @@ enum Command {
     Export(commands::export::ExportArgs),
     /// Render one trial of a run's policy to an MP4 (MuJoCo's renderer, headless).
     Render(commands::render::RenderArgs),
+    /// Watch trials of a run's policy in real time in a window (MuJoCo's viewer).
+    View(commands::view::ViewArgs),
     /// Evaluate a checkpoint with one of the paper's protocols.
     Eval(commands::eval::EvalArgs),
     /// Train several methods at equal budget, evaluate them, write a report.
@@ -101,6 +103,7 @@ fn main() -> std::process::ExitCode {
         Command::Train(a) => commands::train::run(a),
         Command::Export(a) => commands::export::run(a),
         Command::Render(a) => commands::render::run(a),
+        Command::View(a) => commands::view::run(a),
         Command::Eval(a) => commands::eval::run(a),
         Command::Experiment(a) => commands::experiment::run(a),
         Command::Plot(a) => commands::plot::run(a),

@@ -196,6 +196,65 @@ fn render_writes_an_mp4_of_one_trial_and_refuses_a_trial_out_of_range() {
     assert!(o.status.success(), "{}", text(&o));
     assert!(vids.join("trial-0.mp4").is_file());
     assert!(!vids.join("trial-1.mp4").exists());
+    // A trajectory of a file in place of a protocol's trial, with a still.
+    let traj = dir.path().join("t.json");
+    std::fs::write(
+        &traj,
+        r#"{"trajectories": [{"waypoints_m": [[1, 1], [2.5, 1.5]]}, {"waypoints_m": [[2, 2], [3, 3]]}]}"#,
+    )
+    .unwrap();
+    let png = dir.path().join("v/still.png");
+    let mut with_file = args.to_vec();
+    with_file.extend([
+        "--trajectory",
+        traj.to_str().unwrap(),
+        "--still",
+        png.to_str().unwrap(),
+        "--still-at-s",
+        "0.5",
+    ]);
+    let o = tacl(&with_file);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("trajectory 0 of"), "{}", text(&o));
+    assert_eq!(image::open(&png).unwrap().width(), 96);
+    let off = dir.path().join("off.json");
+    std::fs::write(
+        &off,
+        r#"{"trajectories": [{"waypoints_m": [[1, 1], [30, 1]]}]}"#,
+    )
+    .unwrap();
+    let mut off_map = args.to_vec();
+    off_map.extend(["--trajectory", off.to_str().unwrap()]);
+    let o = tacl(&off_map);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(
+        text(&o).contains("--trajectory")
+            && text(&o).contains("off.json")
+            && text(&o).contains("off the map"),
+        "{}",
+        text(&o)
+    );
+    let mut bad_still = with_file.clone();
+    bad_still[with_file.len() - 1] = "NaN";
+    let o = tacl(&bad_still);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(text(&o).contains("--still-at-s"), "{}", text(&o));
+    // `tacl view` needs a display, and says so without one.
+    let view = |extra: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_tacl"))
+            .args(["view", "--run", r])
+            .args(extra)
+            .env_remove("DISPLAY")
+            .env_remove("WAYLAND_DISPLAY")
+            .output()
+            .unwrap()
+    };
+    let o = view(&[]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(text(&o).contains("no display"), "{}", text(&o));
+    let o = view(&["--speed", "0"]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(text(&o).contains("--speed"), "{}", text(&o));
     let mut bad = args.to_vec();
     bad[6] = "4000";
     let o = tacl(&bad);

@@ -108,6 +108,16 @@ random_trials = 8
             "no clip of {m}: {clips:?}"
         );
     }
+    // map-a-climb's clip looks for the highest platform climbed, and says
+    // which trial it shows and how it ended.
+    assert!(
+        report.contains("the highest platform it climbs ("),
+        "{report}"
+    );
+    assert!(
+        out.join("figures/videos/tacl-seed1-00000006.json")
+            .is_file()
+    );
     assert!(report.contains("| tacl-nocvae |"), "{report}");
     // The task set by crossed height, per update: shares that add up to 100 %.
     let row = report
@@ -179,9 +189,20 @@ random_trials = 8
     let stamp = |p: &Path| std::fs::metadata(p).unwrap().modified().unwrap();
     let f = evals.join("map-a-climb-00000006.json");
     let (before, bytes) = (stamp(&f), std::fs::read(&f).unwrap());
+    // A clip of an older checkpoint is removed when the report is rewritten;
+    // the current one is kept, not rendered again.
+    let clip = out.join("figures/videos/tacl-seed1-00000006.mp4");
+    let clip_stamp = stamp(&clip);
+    let old = out.join("figures/videos/tacl-seed1-00000003.mp4");
+    std::fs::write(&old, b"old").unwrap();
+    let other = out.join("figures/videos/tacl-seed1-notes.txt");
+    std::fs::write(&other, b"mine").unwrap();
     tacl_experiment::run(&cfg, &out, false).unwrap();
     assert_eq!(stamp(&f), before);
     assert_eq!(std::fs::read(&f).unwrap(), bytes);
+    assert!(!old.exists(), "the older clip is still there");
+    assert!(other.exists(), "a file that is not a clip was removed");
+    assert_eq!(stamp(&clip), clip_stamp);
 }
 
 #[test]
@@ -230,6 +251,12 @@ border_m = 1.0"#
         "{report}"
     );
     assert!(out.join("figures/families-hcl.png").is_file());
+    // hcl-max's clips: one lane per family.
+    let lanes = report
+        .lines()
+        .filter(|l| l.starts_with("- hcl-seed1 at iteration 2, a ") && l.contains(" lane"))
+        .count();
+    assert_eq!(lanes, 4, "{report}");
     // hcl-levels: both levels of the four families, the per-run figure and
     // the methods' comparison with its table.
     let figs = figures_of(&report);

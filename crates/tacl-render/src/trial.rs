@@ -2,14 +2,19 @@
 //! `tacl eval` runs it) rendered to an MP4: a camera that follows the robot,
 //! the trial's waypoints and segments as markers coloured by how each
 //! segment ended, a text overlay (run, iteration, trial, time, commanded
-//! speed, outcome), and optionally a PNG still of one frame.
+//! speed, outcome), and optionally a PNG still of one frame. [`Replay`] also
+//! replays trials without drawing them, to pick which one to show.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::Instant;
 
 use mujoco_rs::prelude::MjData;
-use tacl_eval::{EvalOptions, Protocol};
-use tacl_sim::{SegmentEnd, TaskSource, Trajectory, VecEnv};
+use tacl_eval::protocol::Trial;
+use tacl_eval::{EvalOptions, Protocol, ProtocolConfig};
+use tacl_sim::{EpisodeInfo, SegmentEnd, TaskSource, Trajectory, VecEnv};
+use tacl_terrain::HeightMap;
+use tacl_train::export::LoadedRun;
 
 use crate::error::{RenderError, Result};
 use crate::{FrameRenderer, Marker, Mp4Writer, View};
@@ -23,8 +28,15 @@ pub struct TrialVideo {
     pub checkpoint: Option<u64>,
     /// The protocol whose trial it is.
     pub protocol: Protocol,
-    /// Which trial, as `tacl eval` numbers them.
+    /// Which trial, as `tacl eval` numbers them (with `trajectory`: which
+    /// trajectory of the file, from 0).
     pub trial: usize,
+    /// A trajectory file (as `tasks.file` takes) on the run's own map, in
+    /// place of the protocol's trials.
+    pub trajectory: Option<PathBuf>,
+    /// Sizes of the protocol's trials (as `tacl eval --protocol-config`),
+    /// so that trial k is the evaluation's trial k.
+    pub protocol_config: ProtocolConfig,
     /// Seed of the trials and the environment.
     pub seed: u64,
     /// The MP4.
@@ -88,7 +100,7 @@ pub struct Rendered {
 
 /// The waypoints (spheres) and the segments between them (dots every
 /// 0.2 m), each coloured by how it ended so far.
-fn markers(
+pub(crate) fn markers(
     w: &[[f32; 2]],
     ends: &[Option<SegmentEnd>],
     map: &tacl_terrain::HeightMap,
@@ -128,75 +140,235 @@ fn markers(
 
 /// Renders the trial `a` names into `a.out`.
 pub fn render_trial(a: &TrialVideo) -> Result<Rendered> {
-    let protocol = a.protocol;
+    check_output(a)?;
+    let r = Replay::open(
+        &a.run,
+        a.checkpoint,
+        a.protocol,
+        &a.protocol_config,
+        a.trajectory.as_deref(),
+        a.seed,
+    )?;
+    r.render(a.trial, a)
+}
+
+/// Ranges of the output settings, checked before anything is loaded.
+fn check_output(a: &TrialVideo) -> Result<()> {
     if !(a.fps.is_finite() && (1.0..=50.0).contains(&a.fps)) {
         return Err(RenderError::Config {
             field: "--fps".into(),
             reason: format!("{} is outside [1, 50]", a.fps),
         });
     }
-    let run = tacl_train::export::load_run(&a.run, a.checkpoint)?;
-    let terrain = tacl_train::terrain::load_terrain(&run.config)?;
-    let opts = EvalOptions {
-        num_envs: 1,
-        num_threads: 1,
-        seed: a.seed,
-        progress: false,
-        ..Default::default()
-    };
-    let (map, trials) = tacl_eval::eval::build_trials(protocol, &run, &terrain, &opts)?;
-    let trial = trials.get(a.trial).ok_or_else(|| RenderError::Config {
-        field: "--trial".into(),
-        reason: format!(
-            "--trial {} is outside [0, {}) (the trials of {protocol} on this run)",
-            a.trial,
-            trials.len()
-        ),
-    })?;
-    let mut cfg = run.config.effective_env();
-    cfg.episode.init_at_random_episode_length = false;
-    let dt_s = cfg.policy_dt_s();
-    let every = ((1.0 / dt_s) / a.fps).round().max(1.0) as usize;
-    let max_steps = (cfg.episode.episode_length_s / dt_s).ceil() as u64;
-    let robot = run.config.robot_spec()?;
-    let mut env = VecEnv::new(cfg, &robot, map.clone(), 1, 1, a.seed)?;
-    let mut source = OneTrial(trial.waypoints_m.clone());
-    env.reset(&mut source)?;
-    let model = env.terrain_model().models[0].clone();
-    let base = env.terrain_model().layout.base_body;
-    let mut renderer = FrameRenderer::new(&model, a.width, a.height, base, View::default())?;
-    crate::video::check_size(a.width, a.height)?;
-    if let Some(dir) = a.out.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir)
-            .map_err(|e| RenderError::Encoder(format!("{}: cannot create: {e}", dir.display())))?;
+    if let Some((_, t_s)) = &a.still
+        && !(t_s.is_finite() && *t_s >= 0.0)
+    {
+        return Err(RenderError::Config {
+            field: "--still-at-s".into(),
+            reason: format!("{t_s} is outside [0, inf)"),
+        });
     }
-    let mut video = Mp4Writer::create(&a.out, a.width, a.height, 1.0 / (dt_s * every as f64))?;
-    let mut shown = MjData::new(model.clone());
-    let w = &trial.waypoints_m;
-    let mut ends: Vec<Option<SegmentEnd>> = vec![None; w.len() - 1];
-    let bar = indicatif::ProgressBar::new(max_steps);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "render [{bar:30}] {pos}/{len} steps  {per_sec}  ETA {eta}",
-        )
-        .expect("valid template"),
-    );
-    let t0 = Instant::now();
-    let mut render_s = 0.0;
-    let mut step = 0u64;
-    let mut outcome: Option<tacl_sim::EpisodeInfo> = None;
-    let mut still: Option<Vec<u8>> = None;
-    loop {
-        if step.is_multiple_of(every as u64) || outcome.is_some() {
+    crate::video::check_size(a.width, a.height)
+}
+
+/// A run's checkpoint and a set of trials to replay one at a time, each on
+/// one environment with the deterministic policy: the same trial and seed
+/// replay the same episode, drawn or not.
+pub struct Replay {
+    run: LoadedRun,
+    run_dir: PathBuf,
+    map: Arc<HeightMap>,
+    trials: Vec<Trial>,
+    /// How the overlay names trial k: "<what> k".
+    what: String,
+    seed: u64,
+}
+
+impl Replay {
+    /// The trials of `protocol` (sized by `protocol_config`) on the run's checkpoint (the newest that
+    /// loads when `checkpoint` is none), or of a trajectory file on the run's
+    /// own map.
+    pub fn open(
+        run_dir: &Path,
+        checkpoint: Option<u64>,
+        protocol: Protocol,
+        protocol_config: &ProtocolConfig,
+        trajectory: Option<&Path>,
+        seed: u64,
+    ) -> Result<Self> {
+        let run = tacl_train::export::load_run(run_dir, checkpoint)?;
+        let terrain = tacl_train::terrain::load_terrain(&run.config)?;
+        let (map, trials, what) = match trajectory {
+            None => {
+                let opts = EvalOptions {
+                    protocol: protocol_config.clone(),
+                    num_envs: 1,
+                    num_threads: 1,
+                    seed,
+                    progress: false,
+                };
+                let (map, trials) = tacl_eval::eval::build_trials(protocol, &run, &terrain, &opts)?;
+                (map, trials, format!("{protocol} trial"))
+            }
+            Some(file) => {
+                let all = tacl_tasks::io::load(file).map_err(|e| RenderError::Config {
+                    field: "--trajectory".into(),
+                    reason: e.to_string(),
+                })?;
+                let mut trials = Vec::with_capacity(all.len());
+                for (k, t) in all.into_iter().enumerate() {
+                    t.check_on(&terrain.map).map_err(|r| RenderError::Config {
+                        field: "--trajectory".into(),
+                        reason: format!("{}: trajectory {k}: {r}", file.display()),
+                    })?;
+                    trials.push(Trial {
+                        waypoints_m: t.waypoints_m,
+                        labels: Default::default(),
+                    });
+                }
+                let name = file.file_name().unwrap_or_default().to_string_lossy();
+                (terrain.map.clone(), trials, format!("{name} trajectory"))
+            }
+        };
+        Ok(Self {
+            run,
+            run_dir: run_dir.to_path_buf(),
+            map,
+            trials,
+            what,
+            seed,
+        })
+    }
+
+    /// The trials, as `tacl eval` numbers them.
+    pub fn trials(&self) -> &[Trial] {
+        &self.trials
+    }
+
+    /// The checkpoint's iteration.
+    pub fn iteration(&self) -> u64 {
+        self.run.iteration
+    }
+
+    /// The map the trials run on.
+    pub fn map(&self) -> &Arc<HeightMap> {
+        &self.map
+    }
+
+    /// The run's robot.
+    pub fn robot(&self) -> Result<tacl_sim::RobotSpec> {
+        Ok(self.run.config.robot_spec()?)
+    }
+
+    /// Seconds of one policy step.
+    pub fn policy_dt_s(&self) -> f64 {
+        self.run.config.effective_env().policy_dt_s()
+    }
+
+    /// How the overlay names a trial ("<protocol> trial", "<file> trajectory").
+    pub fn what(&self) -> &str {
+        &self.what
+    }
+
+    pub(crate) fn trial(&self, k: usize) -> Result<&Trial> {
+        self.trials.get(k).ok_or_else(|| RenderError::Config {
+            field: "--trial".into(),
+            reason: format!(
+                "--trial {k} is outside [0, {}) (the {}s of this run)",
+                self.trials.len(),
+                self.what
+            ),
+        })
+    }
+
+    /// Runs trial `k` to its end, calling `each` before every step and once
+    /// more at the end (with the episode's outcome).
+    pub(crate) fn episode(
+        &self,
+        k: usize,
+        mut each: impl FnMut(&VecEnv, u64, &[Option<SegmentEnd>], Option<&EpisodeInfo>) -> Result<()>,
+    ) -> Result<EpisodeInfo> {
+        let trial = self.trial(k)?;
+        let mut cfg = self.run.config.effective_env();
+        cfg.episode.init_at_random_episode_length = false;
+        let robot = self.run.config.robot_spec()?;
+        let mut env = VecEnv::new(cfg, &robot, self.map.clone(), 1, 1, self.seed)?;
+        let mut source = OneTrial(trial.waypoints_m.clone());
+        env.reset(&mut source)?;
+        let mut ends: Vec<Option<SegmentEnd>> = vec![None; trial.waypoints_m.len() - 1];
+        let mut step = 0u64;
+        loop {
+            if let Some(e) = env.finished_episodes().first().cloned() {
+                each(&env, step, &ends, Some(&e))?;
+                return Ok(e);
+            }
+            each(&env, step, &ends, None)?;
+            let actions = self.run.ppo.act_deterministic(env.observations());
+            env.step(&actions, &mut source)?;
+            step += 1;
+            for s in env.segment_outcomes() {
+                if let Some(e) = ends.get_mut(s.segment as usize) {
+                    *e = Some(s.end);
+                }
+            }
+        }
+    }
+
+    /// How trial `k` ends when replayed (not drawn).
+    pub fn outcome(&self, k: usize) -> Result<EpisodeInfo> {
+        self.episode(k, |_, _, _, _| Ok(()))
+    }
+
+    /// Renders trial `k` with the output settings of `a` (its `run`,
+    /// `protocol`, `trial` and `trajectory` are not read).
+    pub fn render(&self, k: usize, a: &TrialVideo) -> Result<Rendered> {
+        check_output(a)?;
+        let trial = self.trial(k)?;
+        let cfg = self.run.config.effective_env();
+        let dt_s = cfg.policy_dt_s();
+        let every = ((1.0 / dt_s) / a.fps).round().max(1.0) as u64;
+        let max_steps = (cfg.episode.episode_length_s / dt_s).ceil() as u64;
+        let robot = self.run.config.robot_spec()?;
+        let (model, layout) = crate::shaded_model(&robot, &self.map)?;
+        let model = Arc::new(model);
+        let base = layout.base_body;
+        let mut renderer = FrameRenderer::new(&model, a.width, a.height, base, View::default())?;
+        if let Some(dir) = a.out.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|e| {
+                RenderError::Encoder(format!("{}: cannot create: {e}", dir.display()))
+            })?;
+        }
+        let mut video = Mp4Writer::create(&a.out, a.width, a.height, 1.0 / (dt_s * every as f64))?;
+        let mut shown = MjData::new(model.clone());
+        let w = &trial.waypoints_m;
+        let bar = indicatif::ProgressBar::new(max_steps);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template(
+                "render [{bar:30}] {pos}/{len} steps  {per_sec}  ETA {eta}",
+            )
+            .expect("valid template"),
+        );
+        let t0 = Instant::now();
+        let mut render_s = 0.0;
+        let mut last_step = 0u64;
+        let mut still: Option<Vec<u8>> = None;
+        let run_name = self.run_dir.display().to_string();
+        let iteration = self.run.iteration;
+        let e = self.episode(k, |env, step, ends, outcome| {
+            bar.set_position(step);
+            last_step = step;
+            if !(step.is_multiple_of(every) || outcome.is_some()) {
+                return Ok(());
+            }
             let d = env.data(0);
             shown.qpos_mut().copy_from_slice(d.qpos());
             shown.qvel_mut().copy_from_slice(d.qvel());
             shown.forward();
-            let markers = markers(w, &ends, &map);
+            let markers = markers(w, ends, &self.map);
             let tr = Instant::now();
             let mut frame = renderer.render(&mut shown, &markers)?.to_vec();
             render_s += tr.elapsed().as_secs_f64();
-            let status = match &outcome {
+            let status = match outcome {
                 Some(e) if e.fell => format!("fell, {} of {} goals", e.goals_reached, e.num_goals),
                 Some(e) => format!("ended, {} of {} goals", e.goals_reached, e.num_goals),
                 None => format!(
@@ -208,12 +380,8 @@ pub fn render_trial(a: &TrialVideo) -> Result<Rendered> {
                 ),
             };
             let lines = [
-                format!("{}  iteration {}", a.run.display(), run.iteration),
-                format!(
-                    "{protocol} trial {}  t {:.1} s",
-                    a.trial,
-                    step as f64 * dt_s
-                ),
+                format!("{run_name}  iteration {iteration}"),
+                format!("{} {k}  t {:.1} s", self.what, step as f64 * dt_s),
                 format!("command {:.2} m/s  {status}", env.command(0)),
             ];
             let px = (a.height as f32 / 28.0).clamp(8.0, 22.0);
@@ -224,39 +392,24 @@ pub fn render_trial(a: &TrialVideo) -> Result<Rendered> {
             {
                 still = Some(frame);
             }
+            Ok(())
+        })?;
+        bar.finish_and_clear();
+        let n = video.finish()?;
+        if let (Some((path, _)), Some(f)) = (&a.still, still) {
+            image::RgbImage::from_raw(a.width as u32, a.height as u32, f)
+                .expect("a frame is width x height x 3")
+                .save(path)
+                .map_err(|e| RenderError::Encoder(format!("{}: {e}", path.display())))?;
         }
-        if outcome.is_some() {
-            break;
-        }
-        let actions = run.ppo.act_deterministic(env.observations());
-        env.step(&actions, &mut source)?;
-        step += 1;
-        bar.set_position(step);
-        for s in env.segment_outcomes() {
-            if let Some(e) = ends.get_mut(s.segment as usize) {
-                *e = Some(s.end);
-            }
-        }
-        if let Some(e) = env.finished_episodes().first() {
-            outcome = Some(e.clone());
-        }
+        Ok(Rendered {
+            frames: n,
+            episode_s: last_step as f64 * dt_s,
+            iteration,
+            goals: (e.goals_reached, e.num_goals),
+            fell: e.fell,
+            render_fps: n as f64 / render_s.max(1e-9),
+            wall_s: t0.elapsed().as_secs_f64(),
+        })
     }
-    bar.finish_and_clear();
-    let n = video.finish()?;
-    if let (Some((path, _)), Some(f)) = (&a.still, still) {
-        image::RgbImage::from_raw(a.width as u32, a.height as u32, f)
-            .expect("a frame is width x height x 3")
-            .save(path)
-            .map_err(|e| RenderError::Encoder(format!("{}: {e}", path.display())))?;
-    }
-    let e = outcome.expect("the loop ends with the episode");
-    Ok(Rendered {
-        frames: n,
-        episode_s: step as f64 * dt_s,
-        iteration: run.iteration,
-        goals: (e.goals_reached, e.num_goals),
-        fell: e.fell,
-        render_fps: n as f64 / render_s.max(1e-9),
-        wall_s: t0.elapsed().as_secs_f64(),
-    })
 }

@@ -143,3 +143,53 @@ fn a_missing_encoder_says_what_to_install() {
     assert!(e.contains("apt-get install ffmpeg"), "{e}");
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
 }
+
+/// Mean RGB of the pixels in columns `c0..c1` of the middle third of the rows.
+fn mean_rgb(f: &[u8], c0: usize, c1: usize) -> [f64; 3] {
+    let mut s = [0.0; 3];
+    let mut n = 0.0;
+    for row in H / 3..2 * H / 3 {
+        for col in c0..c1 {
+            let i = (row * W + col) * 3;
+            for k in 0..3 {
+                s[k] += f[i + k] as f64;
+            }
+            n += 1.0;
+        }
+    }
+    s.map(|v| v / n)
+}
+
+#[test]
+fn the_terrain_is_coloured_by_height() {
+    // Ground at 0 for x < 0, a 0.3 m plateau for x >= 0.
+    let heights = (0..81 * 81)
+        .map(|i| if i % 81 >= 40 { 0.3 } else { 0.0 })
+        .collect();
+    let map = HeightMap::new("plateau", 81, 81, 0.05, [-2.0, -2.0], heights).unwrap();
+    let robot = tacl_sim::RobotSpec::go2();
+    let (shaded, layout) = tacl_render::shaded_model(&robot, &map).unwrap();
+    let shaded = std::sync::Arc::new(shaded);
+    let root = layout.root_qpos;
+    let mut d = MjData::new(shaded.clone());
+    d.qpos_mut()[root] = 50.0;
+    d.forward();
+    let top = View {
+        track: false,
+        lookat_m: [0.0, 0.0, 0.15],
+        distance_m: 3.0,
+        azimuth_deg: 90.0,
+        elevation_deg: -89.0,
+    };
+    let mut r = FrameRenderer::new(&shaded, W, H, 0, top).unwrap();
+    let f = r.render(&mut d, &[]).unwrap().to_vec();
+    // Viridis: the lowest cells purple (blue over green), the highest yellow
+    // (red and green over blue); +x is to the right of the image.
+    let low = mean_rgb(&f, W / 8, 3 * W / 8);
+    let high = mean_rgb(&f, 5 * W / 8, 7 * W / 8);
+    assert!(low[2] > low[1] + 20.0, "ground {low:?}");
+    assert!(
+        high[1] > high[2] + 40.0 && high[0] > high[2] + 40.0,
+        "plateau {high:?}"
+    );
+}

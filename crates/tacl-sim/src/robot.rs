@@ -126,13 +126,45 @@ pub struct TerrainModel {
 /// Largest height map accepted as terrain, samples.
 pub const MAX_TERRAIN_SAMPLES: usize = 50_000_000;
 
-fn terrain_xml(robot: &str, map: &HeightMap) -> Result<(String, f32, f32)> {
+/// Name of the height field's texture and material in a [`render_model`].
+pub const TERRAIN_SHADE: &str = "tacl_terrain_shade";
+
+/// The MJCF of `robot` on `map`; with `shade` (width, height in pixels), the
+/// height field also carries a 2-D texture [`TERRAIN_SHADE`].
+fn terrain_xml(
+    robot: &str,
+    map: &HeightMap,
+    shade: Option<(usize, usize)>,
+) -> Result<(String, f32, f32)> {
     let (lo, hi) = map.range_m();
     let elev = (hi - lo).max(1e-3);
     let [ex, ey] = map.extent_m();
     let [ox, oy] = map.origin_m();
+    // Drawing only: the texture, a sky, a light from above and a brighter
+    // headlight (the robot's MJCF has none of its own).
+    let (texture, material, light) = match shade {
+        Some((w, h)) => (
+            format!(
+                "<texture name=\"{TERRAIN_SHADE}\" type=\"2d\" builtin=\"flat\" width=\"{w}\" \
+                 height=\"{h}\" rgb1=\"0.5 0.5 0.5\"/><material name=\"{TERRAIN_SHADE}\" \
+                 texture=\"{TERRAIN_SHADE}\" texrepeat=\"1 1\" specular=\"0.1\"/>\
+                 <texture type=\"skybox\" builtin=\"gradient\" rgb1=\"0.55 0.7 0.85\" \
+                 rgb2=\"0.1 0.15 0.25\" width=\"256\" height=\"1536\"/>"
+            ),
+            format!(" material=\"{TERRAIN_SHADE}\""),
+            "<light directional=\"true\" pos=\"0 0 10\" dir=\"0.3 0.3 -1\" diffuse=\"0.5 0.5 0.5\" \
+             castshadow=\"false\"/>"
+                .to_string(),
+        ),
+        None => (String::new(), String::new(), String::new()),
+    };
+    let visual = if shade.is_some() {
+        "<visual><headlight ambient=\"0.35 0.35 0.35\" diffuse=\"0.5 0.5 0.5\"/></visual>"
+    } else {
+        ""
+    };
     let asset = format!(
-        "<asset><hfield name=\"{TERRAIN_GEOM}\" nrow=\"{}\" ncol=\"{}\" size=\"{} {} {} 1.0\"/></asset>",
+        "<asset><hfield name=\"{TERRAIN_GEOM}\" nrow=\"{}\" ncol=\"{}\" size=\"{} {} {} 1.0\"/>{texture}</asset>",
         map.ny(),
         map.nx(),
         ex / 2.0,
@@ -141,7 +173,7 @@ fn terrain_xml(robot: &str, map: &HeightMap) -> Result<(String, f32, f32)> {
     );
     let geom = format!(
         "<geom name=\"{TERRAIN_GEOM}\" type=\"hfield\" hfield=\"{TERRAIN_GEOM}\" pos=\"{} {} {}\" \
-         contype=\"1\" conaffinity=\"0\" condim=\"3\" friction=\"1.0 0.005 0.0001\"/>",
+         contype=\"1\" conaffinity=\"0\" condim=\"3\" friction=\"1.0 0.005 0.0001\"{material}/>",
         ox + ex / 2.0,
         oy + ey / 2.0,
         lo
@@ -157,8 +189,10 @@ fn terrain_xml(robot: &str, map: &HeightMap) -> Result<(String, f32, f32)> {
     let mut xml = String::with_capacity(robot.len() + 512);
     xml.push_str(&robot[..wb + "<worldbody>".len()]);
     xml.push_str(&geom);
+    xml.push_str(&light);
     xml.push_str(&robot[wb + "<worldbody>".len()..end]);
     xml.push_str(&asset);
+    xml.push_str(visual);
     xml.push_str(&robot[end..]);
     Ok((xml, lo, elev))
 }
@@ -307,6 +341,67 @@ fn apply_physics(model: &mut MjModel, layout: &Layout, physics: &PhysicsConfig) 
     }
 }
 
+/// Compiles `robot` on `map` (optionally with the height field textured, see
+/// [`terrain_xml`]) with the height field's samples filled in.
+fn compile(robot: &RobotSpec, map: &HeightMap, shade: Option<(usize, usize)>) -> Result<MjModel> {
+    if map.nx() * map.ny() > MAX_TERRAIN_SAMPLES {
+        return Err(SimError::Terrain(format!(
+            "{} x {} samples is more than the {MAX_TERRAIN_SAMPLES} a MuJoCo height field takes here",
+            map.nx(),
+            map.ny()
+        )));
+    }
+    let [ex, ey] = map.extent_m();
+    if ex < 1.0 || ey < 1.0 {
+        return Err(SimError::Terrain(format!(
+            "map of {ex} m x {ey} m is smaller than 1 m x 1 m"
+        )));
+    }
+    let (lo, hi) = map.range_m();
+    if hi - lo > 100.0 {
+        return Err(SimError::Terrain(format!(
+            "height range {lo}..{hi} m spans more than 100 m"
+        )));
+    }
+    let (xml, lo, elev) = terrain_xml(&robot.mjcf, map, shade).map_err(|e| match e {
+        SimError::Model { reason, .. } => SimError::Model {
+            source_name: robot.source_name.clone(),
+            reason,
+        },
+        other => other,
+    })?;
+    let mut model = MjModel::from_xml_string(&xml).map_err(|e| SimError::Model {
+        source_name: robot.source_name.clone(),
+        reason: format!("does not compile: {e}"),
+    })?;
+    for (dst, &h) in model.hfield_data_mut().iter_mut().zip(map.heights_m()) {
+        *dst = (h - lo) / elev;
+    }
+    Ok(model)
+}
+
+/// `robot` on `map` for drawing: the model [`TerrainModel::build`] compiles
+/// (same bodies, joints and `qpos` layout, default physics), with a
+/// `width` x `height` RGB texture [`TERRAIN_SHADE`] on the height field for
+/// the caller to fill before a renderer uploads it, and its layout. MuJoCo stretches a 2-D
+/// texture once over a height field: column 0 at the map's -x edge, row 0 at
+/// its +y edge.
+pub fn render_model(
+    robot: &RobotSpec,
+    map: &HeightMap,
+    width: usize,
+    height: usize,
+) -> Result<(MjModel, Layout)> {
+    if !(1..=4096).contains(&width) || !(1..=4096).contains(&height) {
+        return Err(SimError::Terrain(format!(
+            "terrain texture of {width} x {height} pixels is outside [1, 4096] x [1, 4096]"
+        )));
+    }
+    let model = compile(robot, map, Some((width, height)))?;
+    let layout = resolve_layout(&model, &robot.source_name)?;
+    Ok((model, layout))
+}
+
 impl TerrainModel {
     /// Compiles `robot` on `map` and makes the randomisation buckets.
     pub fn build(
@@ -316,41 +411,9 @@ impl TerrainModel {
         physics: &PhysicsConfig,
         rng: &mut impl Rng,
     ) -> Result<Self> {
-        if map.nx() * map.ny() > MAX_TERRAIN_SAMPLES {
-            return Err(SimError::Terrain(format!(
-                "{} x {} samples is more than the {MAX_TERRAIN_SAMPLES} a MuJoCo height field takes here",
-                map.nx(),
-                map.ny()
-            )));
-        }
-        let [ex, ey] = map.extent_m();
-        if ex < 1.0 || ey < 1.0 {
-            return Err(SimError::Terrain(format!(
-                "map of {ex} m x {ey} m is smaller than 1 m x 1 m"
-            )));
-        }
-        let (lo, hi) = map.range_m();
-        if hi - lo > 100.0 {
-            return Err(SimError::Terrain(format!(
-                "height range {lo}..{hi} m spans more than 100 m"
-            )));
-        }
-        let (xml, lo, elev) = terrain_xml(&robot.mjcf, map).map_err(|e| match e {
-            SimError::Model { reason, .. } => SimError::Model {
-                source_name: robot.source_name.clone(),
-                reason,
-            },
-            other => other,
-        })?;
-        let mut model = MjModel::from_xml_string(&xml).map_err(|e| SimError::Model {
-            source_name: robot.source_name.clone(),
-            reason: format!("does not compile: {e}"),
-        })?;
+        let mut model = compile(robot, map, None)?;
         let layout = resolve_layout(&model, &robot.source_name)?;
         apply_physics(&mut model, &layout, physics);
-        for (dst, &h) in model.hfield_data_mut().iter_mut().zip(map.heights_m()) {
-            *dst = (h - lo) / elev;
-        }
         let base_mass = model.body_mass()[layout.base_body];
         let mut models = Vec::with_capacity(dr.model_buckets);
         let mut buckets = Vec::with_capacity(dr.model_buckets);

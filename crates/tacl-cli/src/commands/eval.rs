@@ -41,6 +41,21 @@ pub struct EvalArgs {
     pub videos: usize,
 }
 
+/// The protocol sizes of `--protocol-config` (the paper's counts without one).
+pub fn load_protocol_config(path: Option<&std::path::Path>) -> Result<ProtocolConfig> {
+    let Some(p) = path else {
+        return Ok(ProtocolConfig::default());
+    };
+    let text = std::fs::read_to_string(p).map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?;
+    let pc = toml::from_str::<ProtocolConfig>(&text).map_err(|e| {
+        let at = tacl_train::config::toml_location(&text, &e);
+        anyhow::anyhow!("{}: {at}: {}", p.display(), e.message())
+    })?;
+    pc.validate()
+        .map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?;
+    Ok(pc)
+}
+
 /// Runs `tacl eval`.
 pub fn run(a: &EvalArgs) -> Result<()> {
     let protocol = Protocol::parse(&a.protocol)?;
@@ -49,19 +64,9 @@ pub fn run(a: &EvalArgs) -> Result<()> {
         "--videos {} is outside [1, 100]",
         a.videos
     );
-    let pc = match &a.protocol_config {
-        Some(p) => {
-            let text =
-                std::fs::read_to_string(p).map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?;
-            toml::from_str::<ProtocolConfig>(&text).map_err(|e| {
-                let at = tacl_train::config::toml_location(&text, &e);
-                anyhow::anyhow!("{}: {at}: {}", p.display(), e.message())
-            })?
-        }
-        None => ProtocolConfig::default(),
-    };
+    let pc = load_protocol_config(a.protocol_config.as_deref())?;
     let opts = EvalOptions {
-        protocol: pc,
+        protocol: pc.clone(),
         num_envs: a.envs,
         num_threads: a.threads,
         seed: a.seed,
@@ -130,6 +135,8 @@ pub fn run(a: &EvalArgs) -> Result<()> {
                 checkpoint: Some(r.iteration),
                 protocol,
                 trial: k,
+                trajectory: None,
+                protocol_config: pc.clone(),
                 seed: a.seed,
                 out: dir.join(format!("trial-{k}.mp4")),
                 width: 480,

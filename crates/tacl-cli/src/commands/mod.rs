@@ -10,3 +10,4 @@ pub mod map;
 pub mod plot;
 pub mod render;
 pub mod train;
+pub mod view;

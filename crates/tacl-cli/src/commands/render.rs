@@ -23,9 +23,25 @@ pub struct RenderArgs {
     /// approach or random-feasible.
     #[arg(long, default_value = "random-feasible")]
     pub protocol: String,
-    /// Which trial of the protocol (as `tacl eval` numbers them).
+    /// Which trial of the protocol (as `tacl eval` numbers them), or with
+    /// `--trajectory` which trajectory of the file (from 0).
     #[arg(long, default_value_t = 0)]
     pub trial: usize,
+    /// Protocol sizes (a TOML file of `ProtocolConfig` fields, as `tacl eval
+    /// --protocol-config`): trial K is the evaluation's trial K.
+    #[arg(long)]
+    pub protocol_config: Option<PathBuf>,
+    /// A trajectory file (JSON, as `tasks.file` takes) on the run's own map,
+    /// in place of the protocol's trials.
+    #[arg(long)]
+    pub trajectory: Option<PathBuf>,
+    /// Also save one frame as a PNG: the one at `--still-at-s`.
+    #[arg(long)]
+    pub still: Option<PathBuf>,
+    /// Episode time of the `--still` frame, s (the last frame when the
+    /// episode ends before).
+    #[arg(long, default_value_t = 3.0)]
+    pub still_at_s: f64,
     /// Seed of the trials and the environment (as `tacl eval --seed`).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -51,20 +67,24 @@ pub fn run(a: &RenderArgs) -> Result<()> {
         checkpoint: a.checkpoint,
         protocol: Protocol::parse(&a.protocol)?,
         trial: a.trial,
+        trajectory: a.trajectory.clone(),
+        protocol_config: super::eval::load_protocol_config(a.protocol_config.as_deref())?,
         seed: a.seed,
         out: a.out.clone(),
         width: a.width,
         height: a.height,
         fps: a.fps,
-        still: None,
+        still: a.still.clone().map(|p| (p, a.still_at_s)),
     })?;
     println!(
-        "{}: {} frames ({:.1} s of episode) of trial {} of {} at iteration {}: {} of {} goals{}",
+        "{}: {} frames ({:.1} s of episode) of {} at iteration {}: {} of {} goals{}",
         a.out.display(),
         r.frames,
         r.episode_s,
-        a.trial,
-        a.protocol,
+        match &a.trajectory {
+            Some(f) => format!("trajectory {} of {}", a.trial, f.display()),
+            None => format!("trial {} of {}", a.trial, a.protocol),
+        },
         r.iteration,
         r.goals.0,
         r.goals.1,
