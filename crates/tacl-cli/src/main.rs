@@ -110,8 +110,22 @@ fn main() -> std::process::ExitCode {
         Command::Descriptors(a) => commands::descriptors::run(a),
         Command::Bench(a) => commands::bench::run(a),
     };
+    let comm = tacl_dist::world();
     match result {
-        Ok(()) => std::process::ExitCode::SUCCESS,
+        Ok(()) => {
+            tacl_dist::finalize();
+            std::process::ExitCode::SUCCESS
+        }
+        Err(e) if comm.size() > 1 => {
+            // The other ranks may be waiting in a collective call: end them
+            // all rather than leave the job hanging.
+            eprintln!("error (rank {} of {}): {e:#}", comm.rank(), comm.size());
+            if !comm.is_root() {
+                // Rank 0 may be removing a failed start's folder.
+                std::thread::sleep(std::time::Duration::from_secs(1));
+            }
+            comm.abort(1)
+        }
         Err(e) => {
             eprintln!("error: {e:#}");
             std::process::ExitCode::FAILURE

@@ -83,6 +83,43 @@ impl Adam {
         })
     }
 
+    /// Averages the gradients over the ranks of `comm` (one flat buffer, as
+    /// rsl_rl's multi-GPU training does), so that every rank takes the same
+    /// step; nothing to do in one process.
+    pub fn average_grads(&mut self, comm: &dyn tacl_dist::Comm) {
+        if comm.size() == 1 {
+            return;
+        }
+        tch::no_grad(|| {
+            let grads: Vec<Tensor> = self
+                .params
+                .iter()
+                .map(|p| p.grad())
+                .filter(|g| g.defined())
+                .collect();
+            if grads.is_empty() {
+                return;
+            }
+            let flat = Tensor::cat(&grads.iter().map(|g| g.view([-1])).collect::<Vec<_>>(), 0)
+                .to_device(tch::Device::Cpu);
+            let mut buf = Vec::<f32>::try_from(&flat).expect("float gradients");
+            comm.mean_f32(&mut buf);
+            let mean = Tensor::from_slice(&buf).to_device(grads[0].device());
+            let mut at = 0i64;
+            for g in &grads {
+                let n = g.numel() as i64;
+                let mut g = g.shallow_clone();
+                g.copy_(&mean.narrow(0, at, n).view_as(&g));
+                at += n;
+            }
+        });
+    }
+
+    /// The moments, for [`crate::Ppo::broadcast_from_root`].
+    pub(crate) fn moments_mut(&mut self) -> impl Iterator<Item = &mut Tensor> {
+        self.exp_avg.iter_mut().chain(self.exp_avg_sq.iter_mut())
+    }
+
     /// One Adam step from the current gradients.
     pub fn step(&mut self) {
         self.steps += 1;

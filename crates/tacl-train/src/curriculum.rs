@@ -3,12 +3,14 @@
 //! map-hcl's predefined trajectories).
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use tacl_curriculum::CurriculumError;
 use tacl_curriculum::hcl::HclRule;
-use tacl_curriculum::tacl::{Tacl, UpdateLog, UpdateRecord};
+use tacl_curriculum::tacl::{RankLabels, Tacl, TaskSet, UpdateLog, UpdateRecord};
+use tacl_dist::Comm;
 use tacl_sim::{EpisodeInfo, SegmentOutcome, SimError, TaskSource};
 use tacl_tasks::Trajectory;
 use tacl_terrain::generate::hcl::HclTrajectory;
@@ -24,6 +26,9 @@ pub struct TaclTasks {
     run_dir: PathBuf,
     /// Whether `curriculum/update_0000.json` (the start set) is written.
     start_saved: bool,
+    comm: Arc<dyn Comm>,
+    /// Labels rank 0 received from the other ranks so far.
+    labels_other_ranks: u64,
 }
 
 impl TaclTasks {
@@ -35,8 +40,55 @@ impl TaclTasks {
             method,
             run_dir: run_dir.to_path_buf(),
             start_saved: false,
+            comm: Arc::new(tacl_dist::Single),
+            labels_other_ranks: 0,
         }
     }
+}
+
+impl TaclTasks {
+    /// Rank 0's part of the end of an iteration: the start record, then an
+    /// update when one is due.
+    fn update(&mut self, iteration: u64) -> Result<Option<UpdateLog>> {
+        if !self.start_saved
+            && self.tacl.updates() == 0
+            && !UpdateRecord::path(&self.run_dir, 0).exists()
+        {
+            // The start set, so that the figures show where the curriculum
+            // began; no evaluator scores it yet.
+            UpdateRecord::start(self.tacl.tasks())
+                .write(&self.run_dir)
+                .map_err(record_error)?;
+        }
+        self.start_saved = true;
+        let Some(record) = self.tacl.maybe_update(iteration).map_err(record_error)? else {
+            return Ok(None);
+        };
+        // The sampled task set of every update, for the figures.
+        record.write(&self.run_dir).map_err(record_error)?;
+        Ok(Some(record.log))
+    }
+
+    /// The other ranks' new labels, added on rank 0 in rank order.
+    fn collect_labels(&mut self, comm: &dyn Comm) -> Result<()> {
+        let mine = self.tacl.take_rank_labels();
+        let bytes = if comm.is_root() {
+            Vec::new()
+        } else {
+            serde_json::to_vec(&mine).map_err(sync_error)?
+        };
+        for b in comm.gather(0, &bytes).iter().skip(1) {
+            let r: RankLabels = serde_json::from_slice(b).map_err(sync_error)?;
+            self.labels_other_ranks += r.labels.len() as u64;
+            self.tacl.add_rank_labels(r);
+        }
+        Ok(())
+    }
+}
+
+/// A message between ranks that does not (de)serialise: a bug, named.
+fn sync_error(e: serde_json::Error) -> TrainError {
+    TrainError::config("curriculum", format!("ranks disagree on a message: {e}"))
 }
 
 /// A checkpoint error from the curriculum's own.
@@ -92,32 +144,46 @@ impl TrainingTasks for TaclTasks {
     }
 
     fn end_iteration(&mut self, iteration: u64) -> Result<Option<UpdateLog>> {
-        if !self.start_saved
-            && self.tacl.updates() == 0
-            && !UpdateRecord::path(&self.run_dir, 0).exists()
-        {
-            // The start set, so that the figures show where the curriculum
-            // began; no evaluator scores it yet.
-            UpdateRecord::start(self.tacl.tasks())
-                .write(&self.run_dir)
-                .map_err(record_error)?;
+        let comm = self.comm.clone();
+        if comm.size() > 1 {
+            self.collect_labels(&*comm)?;
         }
-        self.start_saved = true;
-        let Some(record) = self.tacl.maybe_update(iteration).map_err(record_error)? else {
-            return Ok(None);
+        let log = if comm.is_root() {
+            self.update(iteration)?
+        } else {
+            None
         };
-        // The sampled task set of every update, for the figures.
-        record.write(&self.run_dir).map_err(record_error)?;
-        Ok(Some(record.log))
+        if comm.size() > 1 {
+            // Every rank draws from rank 0's set once it changes.
+            let mut msg = match &log {
+                Some(_) => serde_json::to_vec(&self.tacl.task_set()).map_err(sync_error)?,
+                None => Vec::new(),
+            };
+            comm.broadcast(0, &mut msg);
+            if !comm.is_root() && !msg.is_empty() {
+                let t: TaskSet = serde_json::from_slice(&msg).map_err(sync_error)?;
+                self.tacl.adopt_task_set(t);
+            }
+        }
+        Ok(log)
     }
 
     fn scalars(&self) -> Vec<(&'static str, f64)> {
         let (s, f) = self.tacl.label_counts();
-        vec![
+        let mut v = vec![
             ("labels_success", s as f64),
             ("labels_failure", f as f64),
             ("curriculum_completion", self.tacl.completion()),
-        ]
+        ];
+        if self.comm.size() > 1 {
+            v.push(("labels_other_ranks", self.labels_other_ranks as f64));
+        }
+        v
+    }
+
+    fn set_comm(&mut self, comm: Arc<dyn Comm>) {
+        self.tacl.keep_rank_labels(comm.size() > 1);
+        self.comm = comm;
     }
 
     fn save(&self, dir: &Path) -> Result<()> {

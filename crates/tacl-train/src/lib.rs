@@ -23,6 +23,7 @@ pub mod bench;
 pub mod checkpoint;
 pub mod config;
 pub mod curriculum;
+pub mod dist;
 pub mod error;
 pub mod export;
 pub mod logger;

@@ -195,6 +195,10 @@ pub struct PerfMetrics {
     /// when one is due); absent in runs written before it was logged.
     #[serde(default)]
     pub curriculum_s: f64,
+    /// Seconds the update spent averaging gradients and KL over MPI ranks
+    /// (only written on several ranks).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub allreduce_s: Option<f64>,
 }
 
 impl MetricsRecord {

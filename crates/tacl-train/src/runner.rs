@@ -17,6 +17,7 @@ use tacl_sim::robot::NUM_JOINTS;
 
 use crate::checkpoint::{Checkpoints, RunnerState};
 use crate::config::{RunnerConfig, TrainConfig};
+use crate::dist::{self, rank_seed};
 use crate::error::{Result, TrainError};
 use crate::logger::Logger;
 use crate::metrics::{EpisodeStat, MetricsRecord, PerfMetrics, RolloutMetrics, mean};
@@ -95,9 +96,20 @@ pub fn train_with(
     if let Some(c) = cfg {
         c.validate()?;
     }
-    let mut guard = StartGuard::new(out, !opts.resume);
-    let cfg = prepare_run_dir(cfg, out, opts.resume)?;
+    // Several ranks (mpirun): rank 0 alone writes the run folder; the others
+    // take the configuration it runs (with this call's stopping rules).
+    let comm = tacl_dist::world();
+    let (root, rank) = (comm.is_root(), comm.rank());
+    if let Some(c) = cfg {
+        // Before anything is written: every rank refuses the same way.
+        dist::envs_of_rank(c, &*comm)?;
+    }
+    let mut guard = StartGuard::new(out, !opts.resume && root);
+    let cfg = dist::root_config(&*comm, || prepare_run_dir(cfg, out, opts.resume))?;
     let r = &cfg.runner;
+    let n_envs = dist::envs_of_rank(&cfg, &*comm)?;
+    let mut rank_cfg = cfg.clone();
+    rank_cfg.runner.num_envs = n_envs;
     let dev = crate::config::device(&r.device)?;
     tch::set_num_threads(r.num_threads as i32);
     let terrain = load_terrain(&cfg)?;
@@ -106,17 +118,19 @@ pub fn train_with(
         cfg.effective_env(),
         &robot,
         terrain.map.clone(),
-        r.num_envs,
+        n_envs,
         r.num_threads,
-        cfg.seed,
+        rank_seed(cfg.seed, rank),
     )?;
     tch::manual_seed(cfg.seed as i64);
     let mut ppo = new_learner(&cfg, dev)?;
+    ppo.set_comm(comm.clone());
     let ctx = FactoryContext {
         run_dir: out,
         device: dev,
     };
-    let mut tasks = make_tasks(&cfg, &terrain, &ctx)?;
+    let mut tasks = make_tasks(&rank_cfg, &terrain, &ctx)?;
+    tasks.set_comm(comm.clone());
     let ckpts = Checkpoints::new(out);
     let mut state = RunnerState {
         method: tasks.method(),
@@ -131,16 +145,21 @@ pub fn train_with(
         state = s;
     } else if let Some(p) = &r.init_policy {
         ppo.load_weights(p)?;
-        eprintln!("initial policy from {}", p.display());
+        if root {
+            eprintln!("initial policy from {}", p.display());
+        }
     }
-    let mut logger = Logger::open(out, opts.resume.then_some(state.iteration))?;
+    ppo.broadcast_from_root();
+    let mut logger = match root {
+        true => Some(Logger::open(out, opts.resume.then_some(state.iteration))?),
+        false => None,
+    };
     let mut window: VecDeque<EpisodeStat> = state.episodes.iter().cloned().collect();
-    let n_envs = r.num_envs;
     let n_obs = obs_layout().num_obs();
     let mut storage = RolloutStorage::new(r.steps_per_env, n_envs, n_obs, NUM_JOINTS);
     let mut obs = vec![0.0f32; n_envs * n_obs];
     let start_it = state.iteration;
-    let bar = progress_bar(&cfg, start_it);
+    let bar = progress_bar(&cfg, start_it).filter(|_| root);
     let mut last_ckpt = ckpts.latest().map(|c| c.1).unwrap_or_default();
     let call_start = Instant::now();
     let wall_at_start = state.wall_s;
@@ -149,15 +168,21 @@ pub fn train_with(
     while !budget_spent(r, opts, &state, it - start_it) {
         let t0 = Instant::now();
         if it.is_multiple_of(r.save_interval) || it == start_it {
-            tasks.reseed(derive_seed(cfg.seed, seeds::TASKS, it));
-            env.restart(derive_seed(cfg.seed, seeds::ENV, it), tasks.as_mut())?;
+            tasks.reseed(rank_seed(derive_seed(cfg.seed, seeds::TASKS, it), rank));
+            env.restart(
+                rank_seed(derive_seed(cfg.seed, seeds::ENV, it), rank),
+                tasks.as_mut(),
+            )?;
         }
-        tch::manual_seed(derive_seed(cfg.seed, seeds::TORCH, it) as i64 & i64::MAX);
+        tch::manual_seed(
+            rank_seed(derive_seed(cfg.seed, seeds::TORCH, it), rank) as i64 & i64::MAX,
+        );
         let delay = r.action_delay_from_iteration > 0 && it >= r.action_delay_from_iteration;
         env.set_action_delay(usize::from(delay));
         let hist = ppo.is_dagger_iteration(it);
         let mut step_rewards = 0.0f64;
         let mut segments = (0usize, 0usize);
+        let mut episodes = Vec::new();
         storage.clear();
         for _ in 0..r.steps_per_env {
             obs.copy_from_slice(env.observations());
@@ -176,18 +201,27 @@ pub fn train_with(
                 segments.0 += usize::from(s.success);
                 segments.1 += 1;
             }
-            for e in env.finished_episodes() {
-                window.push_back(EpisodeStat::of(e, dt_s));
-                if window.len() > r.episode_window {
-                    window.pop_front();
-                }
-            }
+            episodes.extend(
+                env.finished_episodes()
+                    .iter()
+                    .map(|e| EpisodeStat::of(e, dt_s)),
+            );
             tasks.observe(env.segment_outcomes(), env.finished_episodes());
         }
         ppo.finish_rollout(&mut storage, env.observations());
+        for e in dist::gather_episodes(&*comm, episodes) {
+            window.push_back(e);
+            if window.len() > r.episode_window {
+                window.pop_front();
+            }
+        }
+        let mut sums = [step_rewards, segments.0 as f64, segments.1 as f64];
+        dist::sum_counters(&*comm, &mut sums);
+        let (step_rewards, segments) = (sums[0], (sums[1] as usize, sums[2] as usize));
         let collect_s = t0.elapsed().as_secs_f64();
         let t1 = Instant::now();
-        let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(cfg.seed, seeds::PERM, it));
+        let mut rng =
+            ChaCha8Rng::seed_from_u64(rank_seed(derive_seed(cfg.seed, seeds::PERM, it), rank));
         let stats = ppo.update(&storage, &mut rng);
         let dagger = if hist {
             ppo.update_dagger(&storage, &mut rng)
@@ -200,10 +234,11 @@ pub fn train_with(
         let curriculum = tasks.end_iteration(it)?;
         let curriculum_s = t2.elapsed().as_secs_f64();
         let iter_s = t0.elapsed().as_secs_f64();
-        let steps = (n_envs * r.steps_per_env) as u64;
+        let steps = (r.num_envs * r.steps_per_env) as u64;
         state.iteration = it;
         state.env_steps += steps;
-        state.wall_s = wall_at_start + call_start.elapsed().as_secs_f64();
+        // Rank 0's clock for every rank: the stopping rules must agree.
+        state.wall_s = dist::root_value(&*comm, wall_at_start + call_start.elapsed().as_secs_f64());
         let mut record = MetricsRecord::new(
             &state.progress(),
             &window,
@@ -220,6 +255,7 @@ pub fn train_with(
                 collect_s,
                 learn_s,
                 curriculum_s,
+                allreduce_s: (comm.size() > 1).then_some(stats.allreduce_s),
             },
         );
         record.tasks = tasks
@@ -228,6 +264,10 @@ pub fn train_with(
             .map(|(k, v)| (k.to_string(), v))
             .collect();
         record.curriculum = curriculum;
+        rank_test_hooks(rank, it, &ppo)?;
+        let Some(logger) = logger.as_mut() else {
+            continue;
+        };
         logger.log(it, &record)?;
         report_progress(bar.as_ref(), &state, &window, steps as f64 / iter_s, r);
         if !opts.no_checkpoints
@@ -252,7 +292,9 @@ pub fn train_with(
         }
     }
     guard.disarm();
-    logger.flush();
+    if let Some(l) = logger.as_mut() {
+        l.flush();
+    }
     if let Some(b) = bar {
         b.finish();
     }
@@ -329,6 +371,21 @@ fn resume(
         );
     }
     Ok(None)
+}
+
+/// Test hooks of the MPI tests: `TACL_RANK_WEIGHTS_DIR=<dir>` has every rank
+/// write its parameters after each iteration (`<dir>/rank-<r>.safetensors`,
+/// to compare them); `TACL_ABORT_RANK=<rank>:<iteration>` kills that rank
+/// there, as a node that dies.
+fn rank_test_hooks(rank: usize, it: u64, ppo: &tacl_learn::Ppo) -> Result<()> {
+    if std::env::var("TACL_ABORT_RANK").ok().as_deref() == Some(&format!("{rank}:{it}")) {
+        std::process::abort();
+    }
+    if let Some(dir) = std::env::var_os("TACL_RANK_WEIGHTS_DIR") {
+        let p = Path::new(&dir).join(format!("rank-{rank}.safetensors"));
+        ppo.vs.save(&p).map_err(|e| TrainError::io(&p, e))?;
+    }
+    Ok(())
 }
 
 /// Whether the test hook `TACL_ABORT_DURING_CHECKPOINT=<iteration>` asks to

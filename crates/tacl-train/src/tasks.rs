@@ -5,10 +5,12 @@
 //! state in checkpoints.
 
 use std::path::Path;
+use std::sync::Arc;
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use tacl_curriculum::tacl::UpdateLog;
+use tacl_dist::Comm;
 use tacl_sim::{EpisodeInfo, SegmentOutcome, SimError, TaskSource};
 use tacl_tasks::{RandomFeasibleSampler, Trajectory};
 
@@ -42,6 +44,9 @@ pub trait TrainingTasks: TaskSource {
     fn load(&mut self, _dir: &Path) -> Result<()> {
         Ok(())
     }
+    /// The ranks of a data-parallel run (see [`crate::dist`]): a curriculum
+    /// gathers its labels on rank 0 and hands out rank 0's task set.
+    fn set_comm(&mut self, _comm: Arc<dyn Comm>) {}
 }
 
 /// A task error of environment `env` (no trajectory id yet).

@@ -44,6 +44,13 @@ pub struct ExperimentArgs {
 
 /// Runs `tacl experiment`.
 pub fn run(a: &ExperimentArgs) -> Result<()> {
+    if tacl_dist::launched_by_mpi().is_some() {
+        bail!(
+            "`tacl experiment` runs in one process: its evaluations and report are not split over \
+             MPI ranks; train each run with `mpirun -np R tacl train`, then run the experiment \
+             (it evaluates the trained runs) without mpirun"
+        );
+    }
     let saved = a.out.join("experiment.toml");
     let cfg = match &a.config {
         Some(p) => ExperimentConfig::load(p)?,

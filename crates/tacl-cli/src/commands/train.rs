@@ -31,6 +31,16 @@ pub struct TrainArgs {
 
 /// Runs `tacl train`.
 pub fn run(a: &TrainArgs) -> Result<()> {
+    let comm = tacl_dist::world();
+    if let Some(n) = tacl_dist::launched_by_mpi()
+        && comm.size() == 1
+    {
+        anyhow::bail!(
+            "started as one of {n} MPI ranks, but this tacl was built without the `mpi` feature: \
+             each copy would train alone into the same folder (build with `make build-mpi` or \
+             `cargo build --release --features mpi`)"
+        );
+    }
     let mut cfg = match &a.config {
         Some(p) => Some(TrainConfig::load(p)?),
         None if a.resume => {
@@ -60,6 +70,12 @@ pub fn run(a: &TrainArgs) -> Result<()> {
         ..Default::default()
     };
     let s = tacl_train::train(cfg.as_ref(), &a.out, &opts)?;
+    if !comm.is_root() {
+        return Ok(());
+    }
+    if comm.size() > 1 {
+        println!("ranks               {}", comm.size());
+    }
     println!("iterations          {}", s.iterations);
     println!("env steps           {}", s.env_steps);
     println!("wall time           {:.1} s", s.wall_s);

@@ -10,6 +10,7 @@
 //! without a separate rollout phase.
 
 mod config;
+mod ranks;
 mod update;
 
 use std::collections::{HashMap, VecDeque};
@@ -22,6 +23,7 @@ use tacl_tasks::{HardEnergy, RandomFeasibleSampler, SamplerConfig, Trajectory};
 
 pub use crate::records::{Refit, TaclState, Trigger, UpdateLog, UpdateRecord};
 pub use config::TaclConfig;
+pub use ranks::{RankLabels, TaskSet};
 
 use crate::evaluator::Evaluator;
 use crate::queues::BalancedQueues;
@@ -47,6 +49,8 @@ pub struct Tacl {
     fitted: bool,
     completions: VecDeque<f32>,
     seed: u64,
+    /// On a rank of several: what it labelled since rank 0 last collected.
+    outbox: Option<RankLabels>,
 }
 
 impl Tacl {
@@ -89,6 +93,7 @@ impl Tacl {
             fitted: false,
             completions: VecDeque::new(),
             seed,
+            outbox: None,
             cfg,
         })
     }
@@ -136,11 +141,18 @@ impl Tacl {
             && segment < t.num_segments()
         {
             let s = SegmentRef::of(t, segment);
-            self.queues.push(s, !success);
-            self.labels.push_back((s, !success));
-            if self.labels.len() > 2 * self.cfg.queue_size {
-                self.labels.pop_front();
-            }
+            self.push_label(s, !success);
+        }
+    }
+
+    fn push_label(&mut self, s: SegmentRef, failed: bool) {
+        self.queues.push(s, failed);
+        self.labels.push_back((s, failed));
+        if self.labels.len() > 2 * self.cfg.queue_size {
+            self.labels.pop_front();
+        }
+        if let Some(o) = &mut self.outbox {
+            o.labels.push((s, failed));
         }
     }
 
@@ -148,10 +160,17 @@ impl Tacl {
     /// completion trigger.
     pub fn record_episode(&mut self, trajectory_id: u64, completion: f32) {
         if self.live.remove(&trajectory_id).is_some() && trajectory_id & EVAL_BIT == 0 {
-            self.completions.push_back(completion);
-            if self.completions.len() > self.cfg.completion_window {
-                self.completions.pop_front();
-            }
+            self.push_completion(completion);
+        }
+    }
+
+    fn push_completion(&mut self, completion: f32) {
+        self.completions.push_back(completion);
+        if self.completions.len() > self.cfg.completion_window {
+            self.completions.pop_front();
+        }
+        if let Some(o) = &mut self.outbox {
+            o.completions.push(completion);
         }
     }
 

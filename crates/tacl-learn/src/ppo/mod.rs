@@ -3,11 +3,15 @@
 //! from the KL of each minibatch, gradient-norm clip, epochs x minibatches over
 //! one random permutation of the batch.
 
+use std::sync::Arc;
+
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 use tch::nn;
 use tch::{Device, Kind, Tensor};
+
+use tacl_dist::Comm;
 
 use crate::error::{LearnError, Result};
 use crate::modules::{ActorCritic, Estimator, ObsLayout, PolicyConfig};
@@ -43,6 +47,8 @@ pub struct UpdateStats {
     pub priv_reg_coef: f64,
     /// Minibatch steps skipped because a gradient was not finite.
     pub skipped_steps: u64,
+    /// Seconds spent averaging over the ranks (gradients, KL).
+    pub allreduce_s: f64,
 }
 
 /// What the policy does for a batch of observations.
@@ -78,6 +84,9 @@ pub struct Ppo {
     /// Updates and DAgger updates so far (drives the privileged-latent
     /// regularisation schedule).
     pub counter: u64,
+    /// The ranks whose gradients and KL are averaged ([`tacl_dist::Single`]
+    /// in one process).
+    comm: Arc<dyn Comm>,
 }
 
 fn to_vec(t: &Tensor) -> Vec<f32> {
@@ -157,7 +166,86 @@ impl Ppo {
             cfg,
             learning_rate,
             counter: 0,
+            comm: Arc::new(tacl_dist::Single),
         })
+    }
+
+    /// Trains data-parallel over `comm`'s ranks: every minibatch's gradients
+    /// and KL are averaged over them.
+    pub fn set_comm(&mut self, comm: Arc<dyn Comm>) {
+        self.comm = comm;
+    }
+
+    /// Gives every rank rank 0's parameters, optimiser moments, step counts,
+    /// learning rate and counter (at the start and after a resume, as
+    /// rsl_rl broadcasts its parameters).
+    pub fn broadcast_from_root(&mut self) {
+        if self.comm.size() == 1 {
+            return;
+        }
+        let mut vars: Vec<(String, Tensor)> = self.vs.variables().into_iter().collect();
+        vars.sort_by(|a, b| a.0.cmp(&b.0));
+        let mut tensors: Vec<Tensor> = vars.into_iter().map(|(_, t)| t).collect();
+        for o in [
+            Some(&mut self.opt),
+            self.est_opt.as_mut(),
+            self.hist_opt.as_mut(),
+        ]
+        .into_iter()
+        .flatten()
+        {
+            tensors.extend(o.moments_mut().map(|t| t.shallow_clone()));
+        }
+        let mut bytes = Vec::new();
+        if self.comm.is_root() {
+            for t in &tensors {
+                bytes.extend(to_vec(t).iter().flat_map(|v| v.to_le_bytes()));
+            }
+            let mut scalars = vec![self.learning_rate, self.counter as f64, self.opt.lr];
+            for o in [
+                Some(&self.opt),
+                self.est_opt.as_ref(),
+                self.hist_opt.as_ref(),
+            ]
+            .into_iter()
+            .flatten()
+            {
+                scalars.push(o.steps as f64);
+            }
+            bytes.extend(scalars.iter().flat_map(|v| v.to_le_bytes()));
+        }
+        self.comm.broadcast(0, &mut bytes);
+        let mut at = 0;
+        tch::no_grad(|| {
+            for t in &mut tensors {
+                let n = t.numel();
+                let vals: Vec<f32> = bytes[at..at + 4 * n]
+                    .chunks_exact(4)
+                    .map(|c| f32::from_le_bytes(c.try_into().expect("4 bytes")))
+                    .collect();
+                at += 4 * n;
+                let src = Tensor::from_slice(&vals).to_device(t.device()).view_as(t);
+                t.copy_(&src);
+            }
+        });
+        let scalars: Vec<f64> = bytes[at..]
+            .chunks_exact(8)
+            .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
+            .collect();
+        self.learning_rate = scalars[0];
+        self.counter = scalars[1] as u64;
+        self.opt.lr = scalars[2];
+        for (o, s) in [
+            Some(&mut self.opt),
+            self.est_opt.as_mut(),
+            self.hist_opt.as_mut(),
+        ]
+        .into_iter()
+        .flatten()
+        .zip(&scalars[3..])
+        {
+            o.steps = *s as i64;
+        }
     }
 
     /// `data` as a `rows x cols` tensor on the learner's device; on the CPU
@@ -343,6 +431,10 @@ impl Ppo {
                         .mean(Kind::Float);
                     kl.double_value(&[])
                 });
+                // Every rank adapts the same learning rate: from the mean KL.
+                let tc = std::time::Instant::now();
+                let kl = self.comm.mean_scalar(kl);
+                stats.allreduce_s += tc.elapsed().as_secs_f64();
                 if self.cfg.schedule == Schedule::Adaptive {
                     if kl > 2.0 * self.cfg.desired_kl {
                         self.learning_rate = (self.learning_rate / 1.5).max(1e-5);
@@ -383,6 +475,9 @@ impl Ppo {
                 }
                 self.opt.zero_grad();
                 loss.backward();
+                let tc = std::time::Instant::now();
+                self.opt.average_grads(&*self.comm);
+                stats.allreduce_s += tc.elapsed().as_secs_f64();
                 if self.opt.clip_grad_norm(self.cfg.max_grad_norm).is_finite() {
                     self.opt.step();
                 } else {
@@ -395,6 +490,9 @@ impl Ppo {
                         .mean(Kind::Float);
                     eo.zero_grad();
                     est_loss.backward();
+                    let tc = std::time::Instant::now();
+                    eo.average_grads(&*self.comm);
+                    stats.allreduce_s += tc.elapsed().as_secs_f64();
                     if eo.clip_grad_norm(self.cfg.max_grad_norm).is_finite() {
                         eo.step();
                     }
@@ -444,6 +542,7 @@ impl Ppo {
                     .mean(Kind::Float);
                 opt.zero_grad();
                 loss.backward();
+                opt.average_grads(&*self.comm);
                 if opt.clip_grad_norm(self.cfg.max_grad_norm).is_finite() {
                     opt.step();
                 }
