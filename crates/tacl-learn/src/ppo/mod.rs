@@ -47,7 +47,8 @@ pub struct UpdateStats {
     pub priv_reg_coef: f64,
     /// Minibatch steps skipped because a gradient was not finite.
     pub skipped_steps: u64,
-    /// Seconds spent averaging over the ranks (gradients, KL).
+    /// Seconds spent averaging over the ranks (gradients, KL); 0 in one
+    /// process.
     pub allreduce_s: f64,
 }
 
@@ -407,6 +408,9 @@ impl Ppo {
         // to the kernel (mmap) and costs its page faults every time. The
         // graph that reads the buffer is gone by the next gather.
         let o_buf = Tensor::empty([batch as i64, storage.obs_dim as i64], (Kind::Float, dev));
+        // Timed on several ranks only: one process's figures stay free of
+        // clock readings (a resumed run's equal the uninterrupted one's).
+        let timed = self.comm.size() > 1;
         for _ in 0..self.cfg.learning_epochs {
             for m in 0..self.cfg.mini_batches {
                 let idx = Tensor::from_slice(&perm[m * batch..(m + 1) * batch]).to_device(dev);
@@ -432,9 +436,9 @@ impl Ppo {
                     kl.double_value(&[])
                 });
                 // Every rank adapts the same learning rate: from the mean KL.
-                let tc = std::time::Instant::now();
+                let tc = timed.then(std::time::Instant::now);
                 let kl = self.comm.mean_scalar(kl);
-                stats.allreduce_s += tc.elapsed().as_secs_f64();
+                stats.allreduce_s += tc.map_or(0.0, |t| t.elapsed().as_secs_f64());
                 if self.cfg.schedule == Schedule::Adaptive {
                     if kl > 2.0 * self.cfg.desired_kl {
                         self.learning_rate = (self.learning_rate / 1.5).max(1e-5);
@@ -475,9 +479,9 @@ impl Ppo {
                 }
                 self.opt.zero_grad();
                 loss.backward();
-                let tc = std::time::Instant::now();
+                let tc = timed.then(std::time::Instant::now);
                 self.opt.average_grads(&*self.comm);
-                stats.allreduce_s += tc.elapsed().as_secs_f64();
+                stats.allreduce_s += tc.map_or(0.0, |t| t.elapsed().as_secs_f64());
                 if self.opt.clip_grad_norm(self.cfg.max_grad_norm).is_finite() {
                     self.opt.step();
                 } else {
@@ -490,9 +494,9 @@ impl Ppo {
                         .mean(Kind::Float);
                     eo.zero_grad();
                     est_loss.backward();
-                    let tc = std::time::Instant::now();
+                    let tc = timed.then(std::time::Instant::now);
                     eo.average_grads(&*self.comm);
-                    stats.allreduce_s += tc.elapsed().as_secs_f64();
+                    stats.allreduce_s += tc.map_or(0.0, |t| t.elapsed().as_secs_f64());
                     if eo.clip_grad_norm(self.cfg.max_grad_norm).is_finite() {
                         eo.step();
                     }
