@@ -11,6 +11,7 @@ pub mod frame;
 #[cfg(feature = "viewer")]
 pub mod live;
 pub mod overlay;
+pub mod pick;
 pub mod shade;
 pub mod trial;
 pub mod video;

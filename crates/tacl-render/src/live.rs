@@ -11,7 +11,7 @@ use mujoco_rs::viewer::MjViewer;
 
 use crate::error::{RenderError, Result};
 use crate::frame::MAX_MARKERS;
-use crate::trial::{Replay, markers};
+use crate::trial::{Progress, Replay, markers};
 
 /// How a live view runs.
 #[derive(Clone, Copy, Debug)]
@@ -116,7 +116,11 @@ pub fn view(replay: &Replay, v: &LiveView, mut each: impl FnMut(&Viewed)) -> Res
             shown.qpos_mut().copy_from_slice(d.qpos());
             shown.qvel_mut().copy_from_slice(d.qvel());
             shown.forward();
-            let ms = markers(&w, ends, replay.map());
+            let progress = Progress {
+                reached: env.goals_reached(0),
+                ended: None,
+            };
+            let ms = markers(&w, ends, progress, replay.map());
             viewer
                 .with_state_lock(|mut state| -> Result<()> {
                     let scene = state.user_scene_mut();

@@ -65,17 +65,48 @@ impl TaskSource for OneTrial {
     }
 }
 
-/// Marker colour of waypoint `k` (0 = the start) after the segment ends so far.
-fn colour(k: usize, ends: &[Option<SegmentEnd>]) -> [f32; 4] {
-    if k == 0 {
-        return [0.2, 0.4, 1.0, 1.0];
+/// How far a trial has come, for its markers: the waypoints reached, and
+/// how the episode ended once it has.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(crate) struct Progress {
+    /// Waypoints reached (the start excluded).
+    pub reached: usize,
+    /// The episode is over: `Some(fell)`.
+    pub ended: Option<bool>,
+}
+
+const BLUE: [f32; 4] = [0.2, 0.4, 1.0, 1.0];
+const GREEN: [f32; 4] = [0.1, 0.85, 0.2, 1.0];
+const YELLOW: [f32; 4] = [1.0, 0.9, 0.1, 1.0];
+const ORANGE: [f32; 4] = [1.0, 0.55, 0.0, 1.0];
+const RED: [f32; 4] = [0.9, 0.1, 0.1, 1.0];
+const WHITE: [f32; 4] = [0.95, 0.95, 0.95, 1.0];
+
+/// Waypoint `k` (0 = the start): blue start, green reached, yellow the
+/// current goal, red where a fall ended the episode, orange where it ran out
+/// of time, white ahead.
+fn waypoint_colour(k: usize, p: Progress) -> [f32; 4] {
+    match k {
+        0 => BLUE,
+        k if k <= p.reached => GREEN,
+        k if k == p.reached + 1 => match p.ended {
+            None => YELLOW,
+            Some(true) => RED,
+            Some(false) => ORANGE,
+        },
+        _ => WHITE,
     }
-    match ends.get(k - 1).copied().flatten() {
-        Some(SegmentEnd::Reached) => [0.1, 0.85, 0.2, 1.0],
-        Some(SegmentEnd::Timeout) => [1.0, 0.55, 0.0, 1.0],
-        Some(SegmentEnd::Fall) | Some(SegmentEnd::EpisodeEnd) => [0.9, 0.1, 0.1, 1.0],
-        None if ends.iter().take(k - 1).all(Option::is_some) => [1.0, 0.9, 0.1, 1.0],
-        None => [0.95, 0.95, 0.95, 1.0],
+}
+
+/// The dots of segment `i`: its curriculum label once it has one (green in
+/// time, orange over its time limit, red at a fall or the episode's end;
+/// a late waypoint is still reached), else the colour of its end waypoint.
+fn segment_colour(i: usize, ends: &[Option<SegmentEnd>], p: Progress) -> [f32; 4] {
+    match ends.get(i).copied().flatten() {
+        Some(SegmentEnd::Reached) => GREEN,
+        Some(SegmentEnd::Timeout) => ORANGE,
+        Some(SegmentEnd::Fall) | Some(SegmentEnd::EpisodeEnd) => RED,
+        None => waypoint_colour(i + 1, p),
     }
 }
 
@@ -99,10 +130,11 @@ pub struct Rendered {
 }
 
 /// The waypoints (spheres) and the segments between them (dots every
-/// 0.2 m), each coloured by how it ended so far.
+/// 0.2 m), coloured by the trial's progress and the segments' labels.
 pub(crate) fn markers(
     w: &[[f32; 2]],
     ends: &[Option<SegmentEnd>],
+    progress: Progress,
     map: &tacl_terrain::HeightMap,
 ) -> Vec<Marker> {
     let at =
@@ -113,13 +145,13 @@ pub(crate) fn markers(
         .map(|(k, p)| Marker {
             pos_m: at(p[0], p[1], 0.05),
             radius_m: 0.08,
-            rgba: colour(k, ends),
+            rgba: waypoint_colour(k, progress),
         })
         .collect();
     for (i, s) in w.windows(2).enumerate() {
         let len = (s[1][0] - s[0][0]).hypot(s[1][1] - s[0][1]);
         let n = (len / 0.2).floor() as usize;
-        let mut rgba = colour(i + 1, ends);
+        let mut rgba = segment_colour(i, ends, progress);
         rgba[3] = 0.8;
         for j in 1..n {
             let t = j as f32 / n as f32;
@@ -357,27 +389,35 @@ impl Replay {
         let e = self.episode(k, |env, step, ends, outcome| {
             bar.set_position(step);
             last_step = step;
+            // The environment restarts as its episode ends: the outcome's
+            // frame shows the state before, with the final count.
+            let progress = match outcome {
+                None => {
+                    let d = env.data(0);
+                    shown.qpos_mut().copy_from_slice(d.qpos());
+                    shown.qvel_mut().copy_from_slice(d.qvel());
+                    Progress {
+                        reached: env.goals_reached(0),
+                        ended: None,
+                    }
+                }
+                Some(e) => Progress {
+                    reached: e.goals_reached as usize,
+                    ended: Some(e.fell),
+                },
+            };
             if !(step.is_multiple_of(every) || outcome.is_some()) {
                 return Ok(());
             }
-            let d = env.data(0);
-            shown.qpos_mut().copy_from_slice(d.qpos());
-            shown.qvel_mut().copy_from_slice(d.qvel());
             shown.forward();
-            let markers = markers(w, ends, &self.map);
+            let markers = markers(w, ends, progress, &self.map);
             let tr = Instant::now();
             let mut frame = renderer.render(&mut shown, &markers)?.to_vec();
             render_s += tr.elapsed().as_secs_f64();
             let status = match outcome {
                 Some(e) if e.fell => format!("fell, {} of {} goals", e.goals_reached, e.num_goals),
                 Some(e) => format!("ended, {} of {} goals", e.goals_reached, e.num_goals),
-                None => format!(
-                    "{} of {} goals",
-                    ends.iter()
-                        .filter(|e| **e == Some(SegmentEnd::Reached))
-                        .count(),
-                    ends.len()
-                ),
+                None => format!("{} of {} goals", progress.reached, ends.len()),
             };
             let lines = [
                 format!("{run_name}  iteration {iteration}"),

@@ -4,11 +4,11 @@
 //! markers coloured by how each segment ended, a text overlay (run,
 //! iteration, trial, time, commanded speed, outcome), encoded to H.264 MP4.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::Result;
 use tacl_eval::Protocol;
-use tacl_render::trial::{TrialVideo, render_trial};
+use tacl_render::trial::{Rendered, Replay, TrialVideo, render_trial};
 
 /// Arguments of `tacl render`.
 #[derive(clap::Args, Debug)]
@@ -31,6 +31,13 @@ pub struct RenderArgs {
     /// --protocol-config`): trial K is the evaluation's trial K.
     #[arg(long)]
     pub protocol_config: Option<PathBuf>,
+    /// Instead of `--trial`: the trial that shows the policy best, found by
+    /// replaying trials without drawing them (map-a-climb: the highest
+    /// platform it climbs; hcl-max: one lane per family, one video each,
+    /// `<out>-<family>.mp4`; otherwise the first trial that succeeds), as
+    /// experiment reports pick their clips.
+    #[arg(long, conflicts_with_all = ["trial", "trajectory"])]
+    pub best: bool,
     /// A trajectory file (JSON, as `tasks.file` takes) on the run's own map,
     /// in place of the protocol's trials.
     #[arg(long)]
@@ -62,7 +69,7 @@ pub struct RenderArgs {
 
 /// Runs `tacl render`.
 pub fn run(a: &RenderArgs) -> Result<()> {
-    let r = render_trial(&TrialVideo {
+    let v = TrialVideo {
         run: a.run.clone(),
         checkpoint: a.checkpoint,
         protocol: Protocol::parse(&a.protocol)?,
@@ -75,16 +82,57 @@ pub fn run(a: &RenderArgs) -> Result<()> {
         height: a.height,
         fps: a.fps,
         still: a.still.clone().map(|p| (p, a.still_at_s)),
-    })?;
-    println!(
-        "{}: {} frames ({:.1} s of episode) of {} at iteration {}: {} of {} goals{}",
-        a.out.display(),
-        r.frames,
-        r.episode_s,
-        match &a.trajectory {
+    };
+    if !a.best {
+        let r = render_trial(&v)?;
+        let what = match &a.trajectory {
             Some(f) => format!("trajectory {} of {}", a.trial, f.display()),
             None => format!("trial {} of {}", a.trial, a.protocol),
-        },
+        };
+        return report(&a.out, &what, &r, a);
+    }
+    let replay = Replay::open(
+        &a.run,
+        a.checkpoint,
+        v.protocol,
+        &v.protocol_config,
+        None,
+        a.seed,
+    )?;
+    let picks = tacl_render::pick::picks(&replay, v.protocol)?;
+    let several = picks.len() > 1;
+    for p in picks {
+        let mut one = v.clone();
+        if several {
+            one.out = with_suffix(&a.out, &p.suffix);
+            one.still = v
+                .still
+                .as_ref()
+                .map(|(s, t)| (with_suffix(s, &p.suffix), *t));
+        }
+        let r = replay.render(p.trial, &one)?;
+        let what = format!("trial {} of {} ({})", p.trial, a.protocol, p.caption);
+        report(&one.out, &what, &r, a)?;
+    }
+    Ok(())
+}
+
+/// `dir/name.ext` as `dir/name<suffix>.ext`.
+fn with_suffix(p: &Path, suffix: &str) -> PathBuf {
+    let stem = p.file_stem().unwrap_or_default().to_string_lossy();
+    let ext = p
+        .extension()
+        .map(|e| format!(".{}", e.to_string_lossy()))
+        .unwrap_or_default();
+    p.with_file_name(format!("{stem}{suffix}{ext}"))
+}
+
+fn report(out: &Path, what: &str, r: &Rendered, a: &RenderArgs) -> Result<()> {
+    println!(
+        "{}: {} frames ({:.1} s of episode) of {what} at iteration {}: {} of {} goals{}",
+        out.display(),
+        r.frames,
+        r.episode_s,
         r.iteration,
         r.goals.0,
         r.goals.1,

@@ -7,107 +7,28 @@
 //! Rendering is optional: without its libraries the section says what is
 //! missing.
 
-use std::collections::BTreeSet;
 use std::fmt::Write as _;
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 use tacl_eval::Protocol;
-use tacl_eval::protocol::Trial;
+use tacl_render::pick::{MAX_TRIES, Pick, find, wants};
 use tacl_render::trial::{Replay, TrialVideo};
 use tacl_train::checkpoint::Checkpoints;
 
 use super::Ctx;
-
-/// Most trials replayed to find one clip's trial.
-const MAX_TRIES: usize = 24;
-/// map-a-climb: trials of each platform height tried before the next lower.
-const TRIES_PER_HEIGHT: usize = 3;
 
 /// What a clip shows (`<stem>.json` beside it).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 struct Clip {
     /// The trial, as `tacl eval` numbers them.
     trial: usize,
-    /// What was looked for, e.g. "the highest platform climbed, 0.35 m".
+    /// What was looked for, e.g. "the highest platform it climbs (0.35 m)".
     caption: String,
     /// Waypoints reached in the replay, of how many.
     goals: (u32, u32),
     /// The replay ended in a fall.
     fell: bool,
-}
-
-/// A clip to find: its name suffix, what it shows, the trials to try in order.
-struct Want {
-    suffix: String,
-    caption: Box<dyn Fn(&Trial) -> String>,
-    candidates: Vec<usize>,
-}
-
-/// The clips of one run's trials of `protocol`.
-fn wants(protocol: Protocol, trials: &[Trial]) -> Vec<Want> {
-    match protocol {
-        Protocol::MapAClimb => {
-            let mut order: Vec<usize> = (0..trials.len()).collect();
-            let h = |k: usize| trials[k].labels.height_m.unwrap_or(0.0);
-            order.sort_by(|&a, &b| h(b).total_cmp(&h(a)));
-            let mut candidates = Vec::new();
-            let mut per = 0;
-            for (i, &k) in order.iter().enumerate() {
-                per = if i > 0 && h(order[i - 1]) == h(k) {
-                    per + 1
-                } else {
-                    0
-                };
-                if per < TRIES_PER_HEIGHT {
-                    candidates.push(k);
-                }
-            }
-            vec![Want {
-                suffix: String::new(),
-                caption: Box::new(|t| {
-                    format!(
-                        "the highest platform it climbs ({:.2} m)",
-                        t.labels.height_m.unwrap_or(0.0)
-                    )
-                }),
-                candidates,
-            }]
-        }
-        Protocol::HclMax => {
-            let families: BTreeSet<&str> = trials
-                .iter()
-                .filter_map(|t| t.labels.family.as_deref())
-                .collect();
-            families
-                .into_iter()
-                .map(|f| {
-                    // Rollouts of a lane repeat its waypoints: one try a lane.
-                    let mut seen: Vec<&[[f32; 2]]> = Vec::new();
-                    let candidates = (0..trials.len())
-                        .filter(|&k| trials[k].labels.family.as_deref() == Some(f))
-                        .filter(|&k| {
-                            let w = trials[k].waypoints_m.as_slice();
-                            let new = !seen.contains(&w);
-                            seen.push(w);
-                            new
-                        })
-                        .collect();
-                    let name = f.to_string();
-                    Want {
-                        suffix: format!("-{f}"),
-                        caption: Box::new(move |_| format!("a {name} lane")),
-                        candidates,
-                    }
-                })
-                .collect()
-        }
-        _ => vec![Want {
-            suffix: String::new(),
-            caption: Box::new(|_| "its first trial that succeeds".into()),
-            candidates: (0..trials.len().min(MAX_TRIES)).collect(),
-        }],
-    }
 }
 
 /// Finds and renders the clips of one run; `Err` is the line to print.
@@ -139,18 +60,11 @@ fn clips_of(ctx: &Ctx, run_name: &str, it: u64, protocol: Protocol) -> Result<Ve
         let clip = match cached {
             Some(c) => c,
             None => {
-                let Some(&first) = want.candidates.first() else {
+                let Some(Pick { trial, caption, .. }) =
+                    find(&replay, &want).map_err(|e| e.to_string())?
+                else {
                     continue;
                 };
-                let mut pick = None;
-                for &k in want.candidates.iter().take(MAX_TRIES) {
-                    let e = replay.outcome(k).map_err(|e| e.to_string())?;
-                    if e.goals_reached == e.num_goals {
-                        pick = Some(k);
-                        break;
-                    }
-                }
-                let trial = pick.unwrap_or(first);
                 let v = TrialVideo {
                     run: run_dir.clone(),
                     checkpoint: Some(it),
@@ -166,14 +80,6 @@ fn clips_of(ctx: &Ctx, run_name: &str, it: u64, protocol: Protocol) -> Result<Ve
                     still: Some((png.clone(), 3.0)),
                 };
                 let r = replay.render(trial, &v).map_err(|e| e.to_string())?;
-                let caption = (want.caption)(&replay.trials()[trial]);
-                let caption = match pick {
-                    Some(_) => caption,
-                    None => format!(
-                        "{caption}: none of the {} trials tried succeeds, the first shown",
-                        want.candidates.len().min(MAX_TRIES)
-                    ),
-                };
                 let c = Clip {
                     trial,
                     caption,

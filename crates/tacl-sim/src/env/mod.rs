@@ -230,6 +230,12 @@ impl VecEnv {
         &self.envs[i].ctrl_log
     }
 
+    /// Waypoints environment `i` has reached in its episode (the start
+    /// excluded; a waypoint reached after its segment's time limit counts).
+    pub fn goals_reached(&self, i: usize) -> usize {
+        self.envs[i].goal_idx
+    }
+
     /// Commanded forward speed of environment `i`, m/s.
     pub fn command(&self, i: usize) -> f64 {
         self.envs[i].vx_cmd
