@@ -32,16 +32,18 @@ build-mpi: setup-mpi
 demo: build
 	$(BIN) demo --out out/demo
 
-lint: setup-mpi
+# Lints and tests build once, with the `mpi` feature (its tests run two
+# ranks on this machine), when OpenMPI can be installed; without root they
+# run without it and say so.
+MPI_FEATURE = $$(scripts/setup-mpi.sh >&2 && echo --features tacl-cli/mpi || echo "warning: without OpenMPI: the MPI tests do not run" >&2)
+
+lint: setup
 	$(CARGO) fmt --all -- --check
-	$(CARGO) clippy --workspace --all-targets --locked -- -D warnings
-	$(CARGO) clippy -p tacl-cli --all-targets --features mpi --locked -- -D warnings
+	$(CARGO) clippy --workspace --all-targets --locked $(MPI_FEATURE) -- -D warnings
 	python3 scripts/module-cycles.py .
 
-# The MPI tests (two ranks on this machine) need the `mpi` build.
 test: lint
-	$(CARGO) test --workspace --locked
-	$(CARGO) test -p tacl-cli --features mpi --locked --test mpi
+	$(CARGO) test --workspace --locked $(MPI_FEATURE)
 
 clean:
 	$(CARGO) clean
