@@ -147,3 +147,58 @@ impl Drop for Mp4Writer {
         }
     }
 }
+
+/// An animated GIF thumbnail of an MP4 (for reports: Markdown viewers
+/// animate a GIF inline, not a video): its first `seconds` at `fps`,
+/// `width` pixels wide, one palette for the clip; written beside `gif` and
+/// renamed into place.
+pub fn gif_thumbnail(mp4: &Path, gif: &Path, width: usize, fps: f64, seconds: f64) -> Result<()> {
+    if !(16..=1920).contains(&width) || !(fps.is_finite() && (1.0..=30.0).contains(&fps)) {
+        return Err(RenderError::Config {
+            field: "thumbnail".into(),
+            reason: format!("{width} px at {fps} frames/s is outside [16, 1920] px, [1, 30] /s"),
+        });
+    }
+    if !(seconds.is_finite() && seconds > 0.0) {
+        return Err(RenderError::Config {
+            field: "thumbnail".into(),
+            reason: format!("{seconds} s is outside (0, inf)"),
+        });
+    }
+    let name = gif
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = gif.with_file_name(format!(".{name}.partial.gif"));
+    let filter = format!(
+        // No dithering and a palette of what changes: the camera moves, so
+        // every frame differs, and a dithered GIF is three times larger.
+        "fps={fps},scale={width}:-2:flags=lanczos,split[a][b];\
+         [a]palettegen=max_colors=64:stats_mode=diff[p];[b][p]paletteuse=dither=none"
+    );
+    let out = Command::new("ffmpeg")
+        .args([
+            "-y",
+            "-loglevel",
+            "error",
+            "-t",
+            &format!("{seconds}"),
+            "-i",
+        ])
+        .arg(mp4)
+        .args(["-vf", &filter, "-loop", "0", "-f", "gif"])
+        .arg(&tmp)
+        .output()
+        .map_err(|e| RenderError::Encoder(format!("cannot start ffmpeg: {e}")))?;
+    if !out.status.success() {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(RenderError::Encoder(format!(
+            "ffmpeg failed on {} ({}): {}",
+            mp4.display(),
+            out.status,
+            String::from_utf8_lossy(&out.stderr).trim()
+        )));
+    }
+    std::fs::rename(&tmp, gif)
+        .map_err(|e| RenderError::Encoder(format!("{}: cannot write: {e}", gif.display())))
+}

@@ -122,6 +122,10 @@ fn frames_show_the_robot_where_it_is_and_the_markers_where_they_are() {
             assert_eq!(v.finish().unwrap(), 5);
             let bytes = std::fs::read(&out).unwrap();
             assert_eq!(&bytes[4..8], b"ftyp", "not an MP4");
+            // Its animated thumbnail.
+            let gif = dir.path().join("v.gif");
+            tacl_render::video::gif_thumbnail(&out, &gif, 80, 10.0, 1.0).unwrap();
+            assert_eq!(&std::fs::read(&gif).unwrap()[..6], b"GIF89a");
         }
         Err(e) => panic!("ffmpeg is installed by `make setup`: {e}"),
     }

@@ -2,8 +2,9 @@
 //! headline protocol: map-a-climb shows the highest platform the policy
 //! climbs, hcl-max one lane per obstacle family, any other protocol its first
 //! trial that succeeds. Trials are replayed (not drawn) to find them, then
-//! drawn once (`figures/videos/<run>-<it>[-<family>].mp4`, a PNG still and a
-//! JSON caption); clips of the run's older checkpoints are removed.
+//! drawn once (`figures/videos/<run>-<it>[-<family>].mp4`, an animated GIF
+//! thumbnail of its first 6 s shown inline, a PNG still and a JSON caption);
+//! clips of the run's older checkpoints are removed.
 //! Rendering is optional: without its libraries the section says what is
 //! missing.
 
@@ -49,14 +50,15 @@ fn clips_of(ctx: &Ctx, run_name: &str, it: u64, protocol: Protocol) -> Result<Ve
     for want in wants(protocol, replay.trials()) {
         let name = format!("{stem}{}", want.suffix);
         let json = dir.join(format!("{name}.json"));
-        let (mp4, png) = (
+        let (mp4, png, gif) = (
             dir.join(format!("{name}.mp4")),
             dir.join(format!("{name}.png")),
+            dir.join(format!("{name}.gif")),
         );
         let cached = std::fs::read_to_string(&json)
             .ok()
             .and_then(|t| serde_json::from_str::<Clip>(&t).ok())
-            .filter(|_| mp4.is_file() && png.is_file());
+            .filter(|_| mp4.is_file() && png.is_file() && gif.is_file());
         let clip = match cached {
             Some(c) => c,
             None => {
@@ -80,6 +82,8 @@ fn clips_of(ctx: &Ctx, run_name: &str, it: u64, protocol: Protocol) -> Result<Ve
                     still: Some((png.clone(), 3.0)),
                 };
                 let r = replay.render(trial, &v).map_err(|e| e.to_string())?;
+                tacl_render::video::gif_thumbnail(&mp4, &gif, 200, 5.0, 6.0)
+                    .map_err(|e| e.to_string())?;
                 let c = Clip {
                     trial,
                     caption,
@@ -93,7 +97,8 @@ fn clips_of(ctx: &Ctx, run_name: &str, it: u64, protocol: Protocol) -> Result<Ve
         };
         lines.push(format!(
             "- {run_name} at iteration {it}, {} (trial {}: {} of {} goals{}): \
-             [![{run_name}](figures/videos/{name}.png)](figures/videos/{name}.mp4)",
+             [![{run_name}](figures/videos/{name}.gif)](figures/videos/{name}.mp4) \
+             ([still](figures/videos/{name}.png))",
             clip.caption,
             clip.trial,
             clip.goals.0,
