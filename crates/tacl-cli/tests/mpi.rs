@@ -263,3 +263,55 @@ iterations = 3
     assert!(from_others > 0.0, "no label from rank 1: {:?}", updated[0]);
     assert!(run.join("curriculum/update_0001.json").is_file());
 }
+
+#[test]
+fn a_two_rank_hcl_run_checkpoints_every_ranks_levels_and_resumes_exactly() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("hcl.toml");
+    let hcl = TINY
+        .replace(
+            "[map]\npreset = \"flat\"\nflat_size_m = [8.0, 8.0]",
+            "[map]\npreset = \"map-hcl\"\n[map.map_hcl]\nlevels = 2\ninstances = 1\nborder_m = 1.0\n[tasks]\nsource = \"hcl\"",
+        )
+        .replace("episode_length_s = 4.0", "episode_length_s = 0.5");
+    std::fs::write(&cfg, hcl).unwrap();
+    let c = cfg.to_str().unwrap();
+    let (full, re) = (dir.path().join("full"), dir.path().join("re"));
+    let o = tacl(
+        2,
+        &["train", "--config", c, "--out", full.to_str().unwrap()],
+        &[],
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    // Both ranks' 4 environments' levels, in rank order.
+    let levels: Vec<u32> = serde_json::from_slice(
+        &std::fs::read(full.join("checkpoints/ckpt_00000004/tasks/hcl_levels.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(levels.len(), 8);
+    let r = re.to_str().unwrap();
+    let o = tacl(
+        2,
+        &["train", "--config", c, "--out", r, "--max-iterations", "2"],
+        &[],
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let o = tacl(
+        2,
+        &["train", "--resume", "--out", r, "--max-iterations", "4"],
+        &[],
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(
+        metrics(&re),
+        metrics(&full),
+        "the resumed HCL-E run differs"
+    );
+    // One process of the same 8 environments takes every rank's levels.
+    let one = tacl(
+        1,
+        &["train", "--resume", "--out", r, "--max-iterations", "6"],
+        &[],
+    );
+    assert!(one.status.success(), "{}", text(&one));
+}

@@ -207,6 +207,13 @@ pub struct HclTasks {
     rng: ChaCha8Rng,
     max_init_level: u32,
     started: bool,
+    comm: Arc<dyn Comm>,
+    /// Global index of this rank's first environment (its columns follow).
+    offset: usize,
+    /// Every rank's levels, on rank 0 before a checkpoint.
+    all_levels: Option<Vec<u32>>,
+    /// The mean level over every rank's environments.
+    mean_level_all: f64,
 }
 
 impl HclTasks {
@@ -247,6 +254,10 @@ impl HclTasks {
             rng,
             max_init_level,
             started: false,
+            comm: Arc::new(tacl_dist::Single),
+            offset: 0,
+            all_levels: None,
+            mean_level_all: 0.0,
         })
     }
 
@@ -258,7 +269,7 @@ impl HclTasks {
 
 impl TaskSource for HclTasks {
     fn next_task(&mut self, env: usize, task: &mut Trajectory) -> tacl_sim::Result<()> {
-        let col = env % self.columns;
+        let col = (self.offset + env) % self.columns;
         let level = self.levels[env] as usize;
         let t = self.grid[level][col]
             .as_ref()
@@ -302,13 +313,42 @@ impl TrainingTasks for HclTasks {
         }
     }
 
+    fn end_iteration(&mut self, _iteration: u64) -> Result<Option<UpdateLog>> {
+        self.mean_level_all = self.comm.mean_scalar(self.mean_level());
+        Ok(None)
+    }
+
     fn scalars(&self) -> Vec<(&'static str, f64)> {
-        vec![("terrain_level", self.mean_level())]
+        vec![("terrain_level", self.mean_level_all)]
+    }
+
+    fn set_comm(&mut self, comm: Arc<dyn Comm>) {
+        self.offset = comm.rank() * self.levels.len();
+        self.comm = comm;
+    }
+
+    fn before_checkpoint(&mut self) -> Result<()> {
+        if self.comm.size() == 1 {
+            return Ok(());
+        }
+        let bytes = serde_json::to_vec(&self.levels).map_err(sync_error)?;
+        let all = self.comm.gather(0, &bytes);
+        self.all_levels = if self.comm.is_root() {
+            let mut v = Vec::with_capacity(self.levels.len() * all.len());
+            for b in &all {
+                v.extend(serde_json::from_slice::<Vec<u32>>(b).map_err(sync_error)?);
+            }
+            Some(v)
+        } else {
+            None
+        };
+        Ok(())
     }
 
     fn save(&self, dir: &Path) -> Result<()> {
         let p = dir.join("hcl_levels.json");
-        std::fs::write(&p, serde_json::to_string(&self.levels).unwrap_or_default())
+        let levels = self.all_levels.as_ref().unwrap_or(&self.levels);
+        std::fs::write(&p, serde_json::to_string(levels).unwrap_or_default())
             .map_err(|e| TrainError::io(&p, e))
     }
 
@@ -322,17 +362,19 @@ impl TrainingTasks for HclTasks {
             path: p.clone(),
             reason: format!("corrupt: {e}"),
         })?;
-        if levels.len() != self.levels.len() {
+        // Every rank's levels, in rank order: this rank's slice.
+        let (n, total) = (self.levels.len(), self.levels.len() * self.comm.size());
+        if levels.len() != total {
             return Err(TrainError::Checkpoint {
                 path: p,
                 reason: format!(
-                    "{} levels for {} environments",
+                    "{} levels for {total} environments ({} ranks of {n})",
                     levels.len(),
-                    self.levels.len()
+                    self.comm.size()
                 ),
             });
         }
-        self.levels = levels;
+        self.levels = levels[self.offset..self.offset + n].to_vec();
         self.started = true;
         Ok(())
     }

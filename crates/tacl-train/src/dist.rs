@@ -9,7 +9,6 @@ use tacl_dist::Comm;
 
 use crate::config::TrainConfig;
 use crate::error::{Result, TrainError};
-use crate::method::Method;
 use crate::metrics::EpisodeStat;
 use crate::seeds::derive_seed;
 
@@ -38,16 +37,6 @@ pub fn envs_of_rank(cfg: &TrainConfig, comm: &dyn Comm) -> Result<usize> {
             format!(
                 "{n} environments do not split evenly over {r} ranks with at least 2 each (it is \
                  the total of all ranks; use a multiple of {r})"
-            ),
-        ));
-    }
-    if cfg.tasks.source == Method::Hcl {
-        return Err(TrainError::config(
-            "tasks.source",
-            format!(
-                "`hcl` (HCL-E) keeps a level per environment in its checkpoints; on {r} ranks \
-                 each rank's levels would need gathering, which this version does not do: run \
-                 HCL-E in one process"
             ),
         ));
     }

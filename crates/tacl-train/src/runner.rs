@@ -265,14 +265,17 @@ pub fn train_with(
             .collect();
         record.curriculum = curriculum;
         rank_test_hooks(rank, it, &ppo)?;
+        let checkpoint_due = !opts.no_checkpoints
+            && (it.is_multiple_of(r.save_interval) || budget_spent(r, opts, &state, it - start_it));
+        if checkpoint_due {
+            tasks.before_checkpoint()?;
+        }
         let Some(logger) = logger.as_mut() else {
             continue;
         };
         logger.log(it, &record)?;
         report_progress(bar.as_ref(), &state, &window, steps as f64 / iter_s, r);
-        if !opts.no_checkpoints
-            && (it.is_multiple_of(r.save_interval) || budget_spent(r, opts, &state, it - start_it))
-        {
+        if checkpoint_due {
             state.episodes = window.iter().cloned().collect();
             logger.flush();
             last_ckpt = ckpts.write(&state, r.keep_checkpoints, r.save_interval, |dir| {

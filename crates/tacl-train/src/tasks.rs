@@ -47,6 +47,11 @@ pub trait TrainingTasks: TaskSource {
     /// The ranks of a data-parallel run (see [`crate::dist`]): a curriculum
     /// gathers its labels on rank 0 and hands out rank 0's task set.
     fn set_comm(&mut self, _comm: Arc<dyn Comm>) {}
+    /// Called on every rank before rank 0 writes a checkpoint (a source that
+    /// keeps per-environment state gathers it on rank 0 here).
+    fn before_checkpoint(&mut self) -> Result<()> {
+        Ok(())
+    }
 }
 
 /// A task error of environment `env` (no trajectory id yet).
