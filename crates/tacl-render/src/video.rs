@@ -153,7 +153,7 @@ impl Drop for Mp4Writer {
 /// `width` pixels wide, one palette for the clip; written beside `gif` and
 /// renamed into place.
 pub fn gif_thumbnail(mp4: &Path, gif: &Path, width: usize, fps: f64, seconds: f64) -> Result<()> {
-    if !(16..=1920).contains(&width) || !(fps.is_finite() && (1.0..=30.0).contains(&fps)) {
+    if !((16..=1920).contains(&width) && fps.is_finite() && (1.0..=30.0).contains(&fps)) {
         return Err(RenderError::Config {
             field: "thumbnail".into(),
             reason: format!("{width} px at {fps} frames/s is outside [16, 1920] px, [1, 30] /s"),
