@@ -315,3 +315,72 @@ fn a_two_rank_hcl_run_checkpoints_every_ranks_levels_and_resumes_exactly() {
     );
     assert!(one.status.success(), "{}", text(&one));
 }
+
+#[test]
+fn a_two_rank_experiment_trains_together_and_rank_0_evaluates_and_reports() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("exp.toml");
+    std::fs::write(
+        &cfg,
+        r#"
+title = "two ranks"
+methods = ["randst"]
+seeds = [1]
+env_steps = 512
+eval_every_iterations = 2
+protocols = ["random-feasible"]
+eval_envs = 4
+videos = false
+[protocol]
+random_trials = 4
+[train]
+seed = 3
+[train.map]
+preset = "flat"
+flat_size_m = [8.0, 8.0]
+[train.runner]
+num_envs = 8
+num_threads = 1
+steps_per_env = 16
+save_interval = 2
+progress = false
+[train.env.episode]
+episode_length_s = 2.0
+[train.policy]
+actor_hidden = [32, 32]
+critic_hidden = [32, 32]
+scan_encoder = [16, 8]
+priv_encoder = [16, 8]
+estimator_hidden = [16]
+[train.ppo]
+mini_batches = 2
+learning_epochs = 1
+"#,
+    )
+    .unwrap();
+    let out = dir.path().join("exp");
+    let o = tacl(
+        2,
+        &[
+            "experiment",
+            "--config",
+            cfg.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        &[],
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    // One report and one line of figures (rank 0's), the run trained to its
+    // budget on both ranks' environments, each checkpoint evaluated once.
+    assert_eq!(text(&o).matches("report: ").count(), 1, "{}", text(&o));
+    assert!(out.join("report.md").is_file());
+    let m = metrics(&out.join("runs/randst-seed1"));
+    assert_eq!(m.last().unwrap()["env_steps"], 512);
+    for it in [2, 4] {
+        assert!(
+            out.join(format!("evals/randst-seed1/random-feasible-{it:08}.json"))
+                .is_file()
+        );
+    }
+}

@@ -91,22 +91,33 @@ pub fn run(cfg: &ExperimentConfig, out: &Path, progress: bool) -> Result<Summary
 
 /// Does the parts `opts` asks for; returns the summary when it wrote the
 /// report (every run, training included).
+///
+/// On several MPI ranks (`mpirun -np R tacl experiment`) every rank trains
+/// each run together ([`tacl_train`]'s data-parallel loop); rank 0 alone
+/// writes the experiment folder, evaluates and writes the report, while the
+/// others wait for the next run (and return `None`).
 pub fn run_with(cfg: &ExperimentConfig, out: &Path, opts: &RunOptions) -> Result<Option<Summary>> {
     opts.validate(cfg)?;
-    std::fs::create_dir_all(out).map_err(|e| ExperimentError::io(out, e))?;
+    let comm = tacl_dist::world();
     let layout = Layout {
         root: out.to_path_buf(),
     };
-    let text = toml::to_string(cfg).map_err(|e| ExperimentError::io(out, e))?;
-    tacl_terrain::io::write_bytes_atomic(&out.join("experiment.toml"), text.as_bytes())?;
+    if comm.is_root() {
+        std::fs::create_dir_all(out).map_err(|e| ExperimentError::io(out, e))?;
+        let text = toml::to_string(cfg).map_err(|e| ExperimentError::io(out, e))?;
+        tacl_terrain::io::write_bytes_atomic(&out.join("experiment.toml"), text.as_bytes())?;
+    }
     let runs = cfg.runs()?;
     for r in runs.iter().filter(|r| opts.takes(r)) {
         if !opts.eval_only {
-            train_run(cfg, &layout, r, opts.progress)?;
+            train_run(cfg, &layout, r, opts.progress, &*comm)?;
         }
-        evaluate_run(cfg, &layout, r, opts)?;
+        if comm.is_root() {
+            evaluate_run(cfg, &layout, r, opts)?;
+        }
+        comm.barrier();
     }
-    if !opts.whole() {
+    if !opts.whole() || !comm.is_root() {
         return Ok(None);
     }
     crate::report::write(cfg, &layout, &runs).map(Some)
@@ -127,15 +138,31 @@ pub fn all_evaluated(cfg: &ExperimentConfig, out: &Path, opts: &RunOptions) -> R
 }
 
 /// Trains (or resumes) a run until its budget is spent.
-fn train_run(cfg: &ExperimentConfig, layout: &Layout, r: &RunSpec, progress: bool) -> Result<()> {
+fn train_run(
+    cfg: &ExperimentConfig,
+    layout: &Layout,
+    r: &RunSpec,
+    progress: bool,
+    comm: &dyn tacl_dist::Comm,
+) -> Result<()> {
     let dir = layout.run_dir(&r.name);
-    if layout.finished(&r.name, cfg.env_steps) {
+    // Rank 0 decides from the folder it writes; every rank does the same.
+    let root_says = |b: bool| {
+        let mut v = [if comm.is_root() {
+            f64::from(u8::from(b))
+        } else {
+            0.0
+        }];
+        comm.sum_f64(&mut v);
+        v[0] > 0.5
+    };
+    if root_says(layout.finished(&r.name, cfg.env_steps)) {
         eprintln!("{}: trained ({}), skipping", r.name, dir.display());
         return Ok(());
     }
     // A run killed before its first checkpoint left its folder (and
     // configuration) behind: resuming it starts it over.
-    let resume = dir.join("config.toml").is_file();
+    let resume = root_says(dir.join("config.toml").is_file());
     let note = match Checkpoints::new(&dir).latest() {
         Some(_) => " (resuming)",
         None if resume => " (starting over: no checkpoint yet)",

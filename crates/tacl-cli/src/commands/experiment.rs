@@ -44,11 +44,19 @@ pub struct ExperimentArgs {
 
 /// Runs `tacl experiment`.
 pub fn run(a: &ExperimentArgs) -> Result<()> {
-    if tacl_dist::launched_by_mpi().is_some() {
+    let comm = tacl_dist::world();
+    if let Some(n) = tacl_dist::launched_by_mpi()
+        && comm.size() == 1
+    {
         bail!(
-            "`tacl experiment` runs in one process: its evaluations and report are not split over \
-             MPI ranks; train each run with `mpirun -np R tacl train`, then run the experiment \
-             (it evaluates the trained runs) without mpirun"
+            "started as one of {n} MPI ranks, but this tacl was built without the `mpi` feature \
+             (build with `make build-mpi`)"
+        );
+    }
+    if comm.size() > 1 && (a.snapshot.is_some() || a.watch.is_some() || a.eval_only) {
+        bail!(
+            "--snapshot, --watch and --eval-only run in one process (without mpirun): only \
+             training is split over MPI ranks"
         );
     }
     let saved = a.out.join("experiment.toml");
@@ -98,6 +106,9 @@ pub fn run(a: &ExperimentArgs) -> Result<()> {
     };
     loop {
         let summary = tacl_experiment::run_with(&cfg, &a.out, &opts)?;
+        if !comm.is_root() {
+            return Ok(());
+        }
         if let Some(s) = summary {
             for (m, r) in &s.methods {
                 println!(
