@@ -3,7 +3,7 @@
 //! all-reduce), which keeps the ranks' parameters identical step after step.
 
 use mpi::collective::SystemOperation;
-use mpi::datatype::PartitionMut;
+use mpi::datatype::{Equivalence, PartitionMut};
 use mpi::environment::Universe;
 use mpi::topology::SimpleCommunicator;
 use mpi::traits::*;
@@ -56,6 +56,20 @@ impl MpiComm {
     }
 }
 
+impl MpiComm {
+    /// Reduced on rank 0, then broadcast: the same bits on every rank.
+    fn sum<T: Equivalence + Copy>(&self, buf: &mut [T]) {
+        let root = self.world.process_at_rank(0);
+        let send = buf.to_vec();
+        if self.is_root() {
+            root.reduce_into_root(&send[..], buf, SystemOperation::sum());
+        } else {
+            root.reduce_into(&send[..], SystemOperation::sum());
+        }
+        root.broadcast_into(buf);
+    }
+}
+
 impl Comm for MpiComm {
     fn rank(&self) -> usize {
         self.world.rank() as usize
@@ -66,25 +80,11 @@ impl Comm for MpiComm {
     }
 
     fn sum_f32(&self, buf: &mut [f32]) {
-        let root = self.world.process_at_rank(0);
-        let send = buf.to_vec();
-        if self.is_root() {
-            root.reduce_into_root(&send[..], buf, SystemOperation::sum());
-        } else {
-            root.reduce_into(&send[..], SystemOperation::sum());
-        }
-        root.broadcast_into(buf);
+        self.sum(buf);
     }
 
     fn sum_f64(&self, buf: &mut [f64]) {
-        let root = self.world.process_at_rank(0);
-        let send = buf.to_vec();
-        if self.is_root() {
-            root.reduce_into_root(&send[..], buf, SystemOperation::sum());
-        } else {
-            root.reduce_into(&send[..], SystemOperation::sum());
-        }
-        root.broadcast_into(buf);
+        self.sum(buf);
     }
 
     fn broadcast(&self, root: usize, buf: &mut Vec<u8>) {

@@ -10,27 +10,56 @@ use anyhow::Result;
 use tacl_eval::Protocol;
 use tacl_render::trial::{Rendered, Replay, TrialVideo, render_trial};
 
-/// Arguments of `tacl render`.
+/// What `tacl render` and `tacl view` replay: a run's checkpoint and the
+/// trials of a protocol or a trajectory file.
 #[derive(clap::Args, Debug)]
-pub struct RenderArgs {
+pub struct ReplayArgs {
     /// Run folder.
     #[arg(long)]
     pub run: PathBuf,
     /// Checkpoint iteration (default: the newest that loads).
     #[arg(long)]
     pub checkpoint: Option<u64>,
-    /// Protocol whose trial to render: map-a-climb, hcl-max, hcl-levels,
-    /// approach or random-feasible.
+    /// Protocol of the trials: map-a-climb, hcl-max, hcl-levels, approach
+    /// or random-feasible.
     #[arg(long, default_value = "random-feasible")]
     pub protocol: String,
-    /// Which trial of the protocol (as `tacl eval` numbers them), or with
-    /// `--trajectory` which trajectory of the file (from 0).
-    #[arg(long, default_value_t = 0)]
-    pub trial: usize,
     /// Protocol sizes (a TOML file of `ProtocolConfig` fields, as `tacl eval
     /// --protocol-config`): trial K is the evaluation's trial K.
     #[arg(long)]
     pub protocol_config: Option<PathBuf>,
+    /// A trajectory file (JSON, as `tasks.file` takes) on the run's own map,
+    /// in place of the protocol's trials (`--trial K`: its K-th, from 0).
+    #[arg(long)]
+    pub trajectory: Option<PathBuf>,
+    /// Seed of the trials and the environment (as `tacl eval --seed`).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+}
+
+impl ReplayArgs {
+    /// The trials these arguments name.
+    pub fn open(&self) -> Result<Replay> {
+        Ok(Replay::open(
+            &self.run,
+            self.checkpoint,
+            Protocol::parse(&self.protocol)?,
+            &super::eval::load_protocol_config(self.protocol_config.as_deref())?,
+            self.trajectory.as_deref(),
+            self.seed,
+        )?)
+    }
+}
+
+/// Arguments of `tacl render`.
+#[derive(clap::Args, Debug)]
+pub struct RenderArgs {
+    #[command(flatten)]
+    pub replay: ReplayArgs,
+    /// Which trial (as `tacl eval` numbers them; with `--trajectory`, which
+    /// trajectory of the file).
+    #[arg(long, default_value_t = 0)]
+    pub trial: usize,
     /// Instead of `--trial`: the trial that shows the policy best, found by
     /// replaying trials without drawing them (map-a-climb: the highest
     /// platform it climbs; hcl-max: one lane per family, one video each,
@@ -38,10 +67,6 @@ pub struct RenderArgs {
     /// experiment reports pick their clips.
     #[arg(long, conflicts_with_all = ["trial", "trajectory"])]
     pub best: bool,
-    /// A trajectory file (JSON, as `tasks.file` takes) on the run's own map,
-    /// in place of the protocol's trials.
-    #[arg(long)]
-    pub trajectory: Option<PathBuf>,
     /// Also save one frame as a PNG: the one at `--still-at-s`.
     #[arg(long)]
     pub still: Option<PathBuf>,
@@ -49,9 +74,6 @@ pub struct RenderArgs {
     /// episode ends before).
     #[arg(long, default_value_t = 3.0)]
     pub still_at_s: f64,
-    /// Seed of the trials and the environment (as `tacl eval --seed`).
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
     /// The MP4 to write.
     #[arg(long)]
     pub out: PathBuf,
@@ -69,14 +91,15 @@ pub struct RenderArgs {
 
 /// Runs `tacl render`.
 pub fn run(a: &RenderArgs) -> Result<()> {
+    let r = &a.replay;
     let v = TrialVideo {
-        run: a.run.clone(),
-        checkpoint: a.checkpoint,
-        protocol: Protocol::parse(&a.protocol)?,
+        run: r.run.clone(),
+        checkpoint: r.checkpoint,
+        protocol: Protocol::parse(&r.protocol)?,
         trial: a.trial,
-        trajectory: a.trajectory.clone(),
-        protocol_config: super::eval::load_protocol_config(a.protocol_config.as_deref())?,
-        seed: a.seed,
+        trajectory: r.trajectory.clone(),
+        protocol_config: super::eval::load_protocol_config(r.protocol_config.as_deref())?,
+        seed: r.seed,
         out: a.out.clone(),
         width: a.width,
         height: a.height,
@@ -84,21 +107,14 @@ pub fn run(a: &RenderArgs) -> Result<()> {
         still: a.still.clone().map(|p| (p, a.still_at_s)),
     };
     if !a.best {
-        let r = render_trial(&v)?;
-        let what = match &a.trajectory {
+        let out = render_trial(&v)?;
+        let what = match &r.trajectory {
             Some(f) => format!("trajectory {} of {}", a.trial, f.display()),
-            None => format!("trial {} of {}", a.trial, a.protocol),
+            None => format!("trial {} of {}", a.trial, r.protocol),
         };
-        return report(&a.out, &what, &r, a);
+        return report(&a.out, &what, &out, a);
     }
-    let replay = Replay::open(
-        &a.run,
-        a.checkpoint,
-        v.protocol,
-        &v.protocol_config,
-        None,
-        a.seed,
-    )?;
+    let replay = r.open()?;
     let picks = tacl_render::pick::picks(&replay, v.protocol)?;
     let several = picks.len() > 1;
     for p in picks {
@@ -110,9 +126,9 @@ pub fn run(a: &RenderArgs) -> Result<()> {
                 .as_ref()
                 .map(|(s, t)| (with_suffix(s, &p.suffix), *t));
         }
-        let r = replay.render(p.trial, &one)?;
-        let what = format!("trial {} of {} ({})", p.trial, a.protocol, p.caption);
-        report(&one.out, &what, &r, a)?;
+        let out = replay.render(p.trial, &one)?;
+        let what = format!("trial {} of {} ({})", p.trial, r.protocol, p.caption);
+        report(&one.out, &what, &out, a)?;
     }
     Ok(())
 }

@@ -2,39 +2,19 @@
 //! in a window (MuJoCo's viewer), one after the other: the live counterpart
 //! of `tacl render` for a machine with a display.
 
-use std::path::PathBuf;
-
 use anyhow::Result;
 
 /// Arguments of `tacl view`.
 #[derive(clap::Args, Debug)]
 pub struct ViewArgs {
-    /// Run folder.
-    #[arg(long)]
-    pub run: PathBuf,
-    /// Checkpoint iteration (default: the newest that loads).
-    #[arg(long)]
-    pub checkpoint: Option<u64>,
-    /// Protocol whose trials to show: map-a-climb, hcl-max, hcl-levels,
-    /// approach or random-feasible.
-    #[arg(long, default_value = "random-feasible")]
-    pub protocol: String,
-    /// Protocol sizes (as `tacl eval --protocol-config`).
-    #[arg(long)]
-    pub protocol_config: Option<PathBuf>,
-    /// A trajectory file (JSON, as `tasks.file` takes) on the run's own map,
-    /// in place of the protocol's trials.
-    #[arg(long)]
-    pub trajectory: Option<PathBuf>,
+    #[command(flatten)]
+    pub replay: super::render::ReplayArgs,
     /// The first trial shown (as `tacl eval` numbers them).
     #[arg(long, default_value_t = 0)]
     pub trial: usize,
     /// How many trials to show one after the other, [1, 100000].
     #[arg(long, default_value_t = 10)]
     pub trials: usize,
-    /// Seed of the trials and the environment (as `tacl eval --seed`).
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
     /// Playback speed, x real time, [0.05, 10].
     #[arg(long, default_value_t = 1.0)]
     pub speed: f64,
@@ -51,18 +31,11 @@ pub fn run(a: &ViewArgs) -> Result<()> {
     };
     v.validate()?;
     check_display()?;
-    let replay = tacl_render::trial::Replay::open(
-        &a.run,
-        a.checkpoint,
-        tacl_eval::Protocol::parse(&a.protocol)?,
-        &super::eval::load_protocol_config(a.protocol_config.as_deref())?,
-        a.trajectory.as_deref(),
-        a.seed,
-    )?;
+    let replay = a.replay.open()?;
     println!(
         "{}: iteration {}; drag to orbit, Control + Alt + double-click the robot to follow it, \
          F1 for the viewer's keys, close the window to stop",
-        a.run.display(),
+        a.replay.run.display(),
         replay.iteration()
     );
     view(&replay, &v, |t| {
