@@ -147,15 +147,7 @@ fn train_run(
 ) -> Result<()> {
     let dir = layout.run_dir(&r.name);
     // Rank 0 decides from the folder it writes; every rank does the same.
-    let root_says = |b: bool| {
-        let mut v = [if comm.is_root() {
-            f64::from(u8::from(b))
-        } else {
-            0.0
-        }];
-        comm.sum_f64(&mut v);
-        v[0] > 0.5
-    };
+    let root_says = |b: bool| tacl_train::dist::root_value(comm, f64::from(u8::from(b))) > 0.5;
     if root_says(layout.finished(&r.name, cfg.env_steps)) {
         eprintln!("{}: trained ({}), skipping", r.name, dir.display());
         return Ok(());

@@ -4,7 +4,7 @@
 
 use std::sync::Arc;
 
-use mujoco_rs::prelude::{MjData, MjModel, MjtGeom, MjvCamera};
+use mujoco_rs::prelude::{MjData, MjModel, MjtGeom, MjvCamera, MjvScene};
 use mujoco_rs::renderer::MjRenderer;
 
 use crate::error::{RenderError, Result};
@@ -50,6 +50,27 @@ pub struct Marker {
 
 /// Most markers a frame holds.
 pub const MAX_MARKERS: usize = 256;
+
+/// Replaces the geoms of a user scene (of [`MAX_MARKERS`] geoms) with
+/// `markers` (the first [`MAX_MARKERS`] of them).
+pub(crate) fn draw_markers(scene: &mut MjvScene, markers: &[Marker]) -> Result<()> {
+    scene.clear_geom();
+    for m in markers.iter().take(MAX_MARKERS) {
+        // SAFETY: at most MAX_MARKERS geoms, the scene's capacity.
+        unsafe {
+            scene
+                .try_create_geom(
+                    MjtGeom::mjGEOM_SPHERE,
+                    Some([m.radius_m; 3]),
+                    Some(m.pos_m),
+                    None,
+                    Some(m.rgba),
+                )
+                .map_err(|e| RenderError::Frame(e.to_string()))?;
+        }
+    }
+    Ok(())
+}
 
 /// Renders frames of one model.
 pub struct FrameRenderer {
@@ -113,22 +134,7 @@ impl FrameRenderer {
 
     /// Renders `data` with `markers`; returns the RGB rows, top row first.
     pub fn render(&mut self, data: &mut MjData<Arc<MjModel>>, markers: &[Marker]) -> Result<&[u8]> {
-        let scene = self.renderer.user_scene_mut();
-        scene.clear_geom();
-        for m in markers.iter().take(MAX_MARKERS) {
-            // SAFETY: at most MAX_MARKERS geoms, the scene's capacity.
-            unsafe {
-                scene
-                    .try_create_geom(
-                        MjtGeom::mjGEOM_SPHERE,
-                        Some([m.radius_m, m.radius_m, m.radius_m]),
-                        Some(m.pos_m),
-                        None,
-                        Some(m.rgba),
-                    )
-                    .map_err(|e| RenderError::Frame(e.to_string()))?;
-            }
-        }
+        draw_markers(self.renderer.user_scene_mut(), markers)?;
         self.renderer
             .sync_data(data)
             .map_err(|e| RenderError::Frame(e.to_string()))?;

@@ -6,11 +6,11 @@
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use mujoco_rs::prelude::{MjData, MjtGeom};
+use mujoco_rs::prelude::MjData;
 use mujoco_rs::viewer::MjViewer;
 
 use crate::error::{RenderError, Result};
-use crate::frame::MAX_MARKERS;
+use crate::frame::{MAX_MARKERS, draw_markers};
 use crate::trial::{Progress, Replay, markers};
 
 /// How a live view runs.
@@ -122,25 +122,7 @@ pub fn view(replay: &Replay, v: &LiveView, mut each: impl FnMut(&Viewed)) -> Res
             };
             let ms = markers(&w, ends, progress, replay.map());
             viewer
-                .with_state_lock(|mut state| -> Result<()> {
-                    let scene = state.user_scene_mut();
-                    scene.clear_geom();
-                    for m in &ms {
-                        // SAFETY: at most MAX_MARKERS geoms, the user scene's capacity.
-                        unsafe {
-                            scene
-                                .try_create_geom(
-                                    MjtGeom::mjGEOM_SPHERE,
-                                    Some([m.radius_m; 3]),
-                                    Some(m.pos_m),
-                                    None,
-                                    Some(m.rgba),
-                                )
-                                .map_err(|e| RenderError::Frame(e.to_string()))?;
-                        }
-                    }
-                    Ok(())
-                })
+                .with_state_lock(|mut state| draw_markers(state.user_scene_mut(), &ms))
                 .map_err(|_| RenderError::Frame("the viewer's state is poisoned".into()))??;
             viewer.sync_data(&mut shown);
             viewer

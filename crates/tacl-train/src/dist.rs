@@ -77,25 +77,51 @@ pub fn root_value(comm: &dyn Comm, v: f64) -> f64 {
     b[0]
 }
 
-/// Sums over the ranks of the rollout's counters, in place.
-pub fn sum_counters(comm: &dyn Comm, values: &mut [f64]) {
-    if comm.size() > 1 {
-        comm.sum_f64(values);
+/// Replaces this rank's finished episodes with every rank's, in rank order,
+/// on rank 0 (each rank keeps its own elsewhere).
+pub fn gather_episodes(comm: &dyn Comm, episodes: &mut Vec<EpisodeStat>) {
+    if comm.size() == 1 {
+        return;
+    }
+    let bytes = serde_json::to_vec(&*episodes).expect("episode statistics serialise");
+    let all = comm.gather(0, &bytes);
+    if comm.is_root() {
+        episodes.clear();
+        for b in &all {
+            episodes.extend(serde_json::from_slice::<Vec<EpisodeStat>>(b).expect("sent by a rank"));
+        }
     }
 }
 
-/// The episodes every rank finished this iteration, on rank 0, in rank
-/// order (each rank's own elsewhere).
-pub fn gather_episodes(comm: &dyn Comm, local: Vec<EpisodeStat>) -> Vec<EpisodeStat> {
-    if comm.size() == 1 {
-        return local;
+/// The MPI tests' hooks, read once: `TACL_RANK_WEIGHTS_DIR=<dir>` has every
+/// rank write its parameters after each iteration
+/// (`<dir>/rank-<r>.safetensors`, to compare them); `TACL_ABORT_RANK=<rank>:
+/// <iteration>` kills that rank there, as a node that dies.
+pub struct RankHooks {
+    weights: Option<std::path::PathBuf>,
+    abort_at: Option<u64>,
+}
+
+impl RankHooks {
+    /// The hooks the environment sets for `rank`.
+    pub fn from_env(rank: usize) -> Self {
+        let abort_at = std::env::var("TACL_ABORT_RANK").ok().and_then(|v| {
+            let (r, it) = v.split_once(':')?;
+            (r.parse::<usize>().ok()? == rank).then_some(it.parse().ok()?)
+        });
+        let weights = std::env::var_os("TACL_RANK_WEIGHTS_DIR")
+            .map(|d| std::path::Path::new(&d).join(format!("rank-{rank}.safetensors")));
+        Self { weights, abort_at }
     }
-    let bytes = serde_json::to_vec(&local).expect("episode statistics serialise");
-    let all = comm.gather(0, &bytes);
-    if !comm.is_root() {
-        return local;
+
+    /// Runs them after iteration `it`.
+    pub fn after_iteration(&self, it: u64, ppo: &tacl_learn::Ppo) -> Result<()> {
+        if self.abort_at == Some(it) {
+            std::process::abort();
+        }
+        if let Some(p) = &self.weights {
+            ppo.vs.save(p).map_err(|e| TrainError::io(p, e))?;
+        }
+        Ok(())
     }
-    all.iter()
-        .flat_map(|b| serde_json::from_slice::<Vec<EpisodeStat>>(b).expect("sent by a rank"))
-        .collect()
 }

@@ -165,6 +165,8 @@ pub fn train_with(
     let wall_at_start = state.wall_s;
     let dt_s = cfg.env.policy_dt_s();
     let mut it = start_it;
+    let mut episodes = Vec::new();
+    let hooks = dist::RankHooks::from_env(rank);
     while !budget_spent(r, opts, &state, it - start_it) {
         let t0 = Instant::now();
         if it.is_multiple_of(r.save_interval) || it == start_it {
@@ -182,7 +184,7 @@ pub fn train_with(
         let hist = ppo.is_dagger_iteration(it);
         let mut step_rewards = 0.0f64;
         let mut segments = (0usize, 0usize);
-        let mut episodes = Vec::new();
+        episodes.clear();
         storage.clear();
         for _ in 0..r.steps_per_env {
             obs.copy_from_slice(env.observations());
@@ -209,14 +211,15 @@ pub fn train_with(
             tasks.observe(env.segment_outcomes(), env.finished_episodes());
         }
         ppo.finish_rollout(&mut storage, env.observations());
-        for e in dist::gather_episodes(&*comm, episodes) {
+        dist::gather_episodes(&*comm, &mut episodes);
+        for e in episodes.drain(..) {
             window.push_back(e);
             if window.len() > r.episode_window {
                 window.pop_front();
             }
         }
         let mut sums = [step_rewards, segments.0 as f64, segments.1 as f64];
-        dist::sum_counters(&*comm, &mut sums);
+        comm.sum_f64(&mut sums);
         let (step_rewards, segments) = (sums[0], (sums[1] as usize, sums[2] as usize));
         let collect_s = t0.elapsed().as_secs_f64();
         let t1 = Instant::now();
@@ -264,7 +267,7 @@ pub fn train_with(
             .map(|(k, v)| (k.to_string(), v))
             .collect();
         record.curriculum = curriculum;
-        rank_test_hooks(rank, it, &ppo)?;
+        hooks.after_iteration(it, &ppo)?;
         let checkpoint_due = !opts.no_checkpoints
             && (it.is_multiple_of(r.save_interval) || budget_spent(r, opts, &state, it - start_it));
         if checkpoint_due {
@@ -374,21 +377,6 @@ fn resume(
         );
     }
     Ok(None)
-}
-
-/// Test hooks of the MPI tests: `TACL_RANK_WEIGHTS_DIR=<dir>` has every rank
-/// write its parameters after each iteration (`<dir>/rank-<r>.safetensors`,
-/// to compare them); `TACL_ABORT_RANK=<rank>:<iteration>` kills that rank
-/// there, as a node that dies.
-fn rank_test_hooks(rank: usize, it: u64, ppo: &tacl_learn::Ppo) -> Result<()> {
-    if std::env::var("TACL_ABORT_RANK").ok().as_deref() == Some(&format!("{rank}:{it}")) {
-        std::process::abort();
-    }
-    if let Some(dir) = std::env::var_os("TACL_RANK_WEIGHTS_DIR") {
-        let p = Path::new(&dir).join(format!("rank-{rank}.safetensors"));
-        ppo.vs.save(&p).map_err(|e| TrainError::io(&p, e))?;
-    }
-    Ok(())
 }
 
 /// Whether the test hook `TACL_ABORT_DURING_CHECKPOINT=<iteration>` asks to

@@ -90,6 +90,16 @@ pub struct Ppo {
     comm: Arc<dyn Comm>,
 }
 
+/// Runs `f`, adding its seconds to `total` when `on` (only on several ranks:
+/// one process's figures stay free of clock readings, so a resumed run's
+/// equal the uninterrupted one's).
+fn timed<T>(on: bool, total: &mut f64, f: impl FnOnce() -> T) -> T {
+    let t0 = on.then(std::time::Instant::now);
+    let out = f();
+    *total += t0.map_or(0.0, |t| t.elapsed().as_secs_f64());
+    out
+}
+
 fn to_vec(t: &Tensor) -> Vec<f32> {
     let t = t
         .to_kind(Kind::Float)
@@ -177,6 +187,18 @@ impl Ppo {
         self.comm = comm;
     }
 
+    /// The optimisers: the main one, the estimator's and the history
+    /// encoder's when there are.
+    fn optimizers_mut(&mut self) -> impl Iterator<Item = &mut Adam> {
+        [
+            Some(&mut self.opt),
+            self.est_opt.as_mut(),
+            self.hist_opt.as_mut(),
+        ]
+        .into_iter()
+        .flatten()
+    }
+
     /// Gives every rank rank 0's parameters, optimiser moments, step counts,
     /// learning rate and counter (at the start and after a resume, as
     /// rsl_rl broadcasts its parameters).
@@ -187,14 +209,7 @@ impl Ppo {
         let mut vars: Vec<(String, Tensor)> = self.vs.variables().into_iter().collect();
         vars.sort_by(|a, b| a.0.cmp(&b.0));
         let mut tensors: Vec<Tensor> = vars.into_iter().map(|(_, t)| t).collect();
-        for o in [
-            Some(&mut self.opt),
-            self.est_opt.as_mut(),
-            self.hist_opt.as_mut(),
-        ]
-        .into_iter()
-        .flatten()
-        {
+        for o in self.optimizers_mut() {
             tensors.extend(o.moments_mut().map(|t| t.shallow_clone()));
         }
         let mut bytes = Vec::new();
@@ -203,16 +218,7 @@ impl Ppo {
                 bytes.extend(to_vec(t).iter().flat_map(|v| v.to_le_bytes()));
             }
             let mut scalars = vec![self.learning_rate, self.counter as f64, self.opt.lr];
-            for o in [
-                Some(&self.opt),
-                self.est_opt.as_ref(),
-                self.hist_opt.as_ref(),
-            ]
-            .into_iter()
-            .flatten()
-            {
-                scalars.push(o.steps as f64);
-            }
+            scalars.extend(self.optimizers_mut().map(|o| o.steps as f64));
             bytes.extend(scalars.iter().flat_map(|v| v.to_le_bytes()));
         }
         self.comm.broadcast(0, &mut bytes);
@@ -236,15 +242,7 @@ impl Ppo {
         self.learning_rate = scalars[0];
         self.counter = scalars[1] as u64;
         self.opt.lr = scalars[2];
-        for (o, s) in [
-            Some(&mut self.opt),
-            self.est_opt.as_mut(),
-            self.hist_opt.as_mut(),
-        ]
-        .into_iter()
-        .flatten()
-        .zip(&scalars[3..])
-        {
+        for (o, s) in self.optimizers_mut().zip(&scalars[3..]) {
             o.steps = *s as i64;
         }
     }
@@ -408,9 +406,8 @@ impl Ppo {
         // to the kernel (mmap) and costs its page faults every time. The
         // graph that reads the buffer is gone by the next gather.
         let o_buf = Tensor::empty([batch as i64, storage.obs_dim as i64], (Kind::Float, dev));
-        // Timed on several ranks only: one process's figures stay free of
-        // clock readings (a resumed run's equal the uninterrupted one's).
-        let timed = self.comm.size() > 1;
+        // Timed on several ranks only (see `timed`).
+        let on_ranks = self.comm.size() > 1;
         for _ in 0..self.cfg.learning_epochs {
             for m in 0..self.cfg.mini_batches {
                 let idx = Tensor::from_slice(&perm[m * batch..(m + 1) * batch]).to_device(dev);
@@ -436,9 +433,9 @@ impl Ppo {
                     kl.double_value(&[])
                 });
                 // Every rank adapts the same learning rate: from the mean KL.
-                let tc = timed.then(std::time::Instant::now);
-                let kl = self.comm.mean_scalar(kl);
-                stats.allreduce_s += tc.map_or(0.0, |t| t.elapsed().as_secs_f64());
+                let kl = timed(on_ranks, &mut stats.allreduce_s, || {
+                    self.comm.mean_scalar(kl)
+                });
                 if self.cfg.schedule == Schedule::Adaptive {
                     if kl > 2.0 * self.cfg.desired_kl {
                         self.learning_rate = (self.learning_rate / 1.5).max(1e-5);
@@ -479,9 +476,9 @@ impl Ppo {
                 }
                 self.opt.zero_grad();
                 loss.backward();
-                let tc = timed.then(std::time::Instant::now);
-                self.opt.average_grads(&*self.comm);
-                stats.allreduce_s += tc.map_or(0.0, |t| t.elapsed().as_secs_f64());
+                timed(on_ranks, &mut stats.allreduce_s, || {
+                    self.opt.average_grads(&*self.comm)
+                });
                 if self.opt.clip_grad_norm(self.cfg.max_grad_norm).is_finite() {
                     self.opt.step();
                 } else {
@@ -494,9 +491,9 @@ impl Ppo {
                         .mean(Kind::Float);
                     eo.zero_grad();
                     est_loss.backward();
-                    let tc = timed.then(std::time::Instant::now);
-                    eo.average_grads(&*self.comm);
-                    stats.allreduce_s += tc.map_or(0.0, |t| t.elapsed().as_secs_f64());
+                    timed(on_ranks, &mut stats.allreduce_s, || {
+                        eo.average_grads(&*self.comm)
+                    });
                     if eo.clip_grad_norm(self.cfg.max_grad_norm).is_finite() {
                         eo.step();
                     }
