@@ -1,14 +1,14 @@
 # tacl: the two commands of the README, and the pieces they are made of.
 #
 #   make demo   main job on its embedded default (writes out/demo/report.md)
-#   make test   formatting, lints and every test
+#   make test   formatting, lints and every test (Rust, then Python)
 #   make build  release program at target/release/tacl
 #   make build-mpi  the same with MPI ranks (`mpirun -np R tacl train`)
 
 CARGO ?= cargo
 BIN   := target/release/tacl
 
-.PHONY: setup setup-mpi build build-mpi demo test lint clean
+.PHONY: setup setup-mpi build build-mpi demo test python-test lint clean
 
 # Everything the build needs that cargo does not fetch by itself, from PyPI
 # into a virtual environment in .venv/ and links in .deps/: MuJoCo's C library
@@ -44,6 +44,11 @@ lint: setup
 
 test: lint
 	$(CARGO) test --workspace --locked $(MPI_FEATURE)
+	scripts/python-test.sh
+
+# The Python package's tests alone (docs/python.md).
+python-test: setup
+	scripts/python-test.sh
 
 clean:
 	$(CARGO) clean

@@ -31,6 +31,9 @@ enum Command {
     Export(commands::export::ExportArgs),
     /// Render one trial of a run's policy to an MP4 (MuJoCo's renderer, headless).
     Render(commands::render::RenderArgs),
+    /// Step a configuration's environments with seeded random actions and
+    /// save what they observe as NPY.
+    Rollout(commands::rollout::RolloutArgs),
     /// Watch trials of a run's policy in real time in a window (MuJoCo's viewer).
     View(commands::view::ViewArgs),
     /// Evaluate a checkpoint with one of the paper's protocols.
@@ -104,6 +107,7 @@ fn main() -> std::process::ExitCode {
         Command::Export(a) => commands::export::run(a),
         Command::Render(a) => commands::render::run(a),
         Command::View(a) => commands::view::run(a),
+        Command::Rollout(a) => commands::rollout::run(a),
         Command::Eval(a) => commands::eval::run(a),
         Command::Experiment(a) => commands::experiment::run(a),
         Command::Plot(a) => commands::plot::run(a),

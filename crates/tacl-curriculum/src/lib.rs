@@ -11,7 +11,7 @@
 //! * [`records`]: its files (update records, checkpoint state);
 //! * [`hcl`]: the Extreme Parkour level rule (HCL-E);
 //! * [`synthetic`]: a known-answer capability model, only for checking the
-//!   curriculum (never a policy).
+//!   curriculum (never a policy); [`known_answer`]: the loop closed on it.
 
 #![warn(missing_docs)]
 
@@ -19,6 +19,7 @@ pub mod bench;
 mod cpu_forward;
 pub mod evaluator;
 pub mod hcl;
+pub mod known_answer;
 pub mod models;
 pub mod queues;
 pub mod records;

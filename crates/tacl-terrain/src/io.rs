@@ -524,7 +524,7 @@ fn transpose(v: &[f32], rows: usize, cols: usize) -> Vec<f32> {
 }
 
 /// Writes an n-d `.npy` array of `values` (row-major), atomically.
-fn write_npy<T: npyz::AutoSerialize>(
+pub fn write_npy<T: npyz::AutoSerialize>(
     path: &Path,
     shape: &[u64],
     values: impl IntoIterator<Item = T>,

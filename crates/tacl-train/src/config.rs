@@ -239,14 +239,22 @@ impl TrainConfig {
             path: path.to_path_buf(),
             reason: e.to_string(),
         })?;
-        let mut cfg: Self = toml::from_str(&text).map_err(|e| TrainError::Config {
+        Self::from_toml(&text, path, path.parent())
+    }
+
+    /// Parses `text` as if read from the file `what` (named in errors),
+    /// resolving relative paths against `base` (the working folder if
+    /// `None`), and validates every field.
+    pub fn from_toml(text: &str, what: &Path, base: Option<&Path>) -> Result<Self> {
+        let path = what;
+        let mut cfg: Self = toml::from_str(text).map_err(|e| TrainError::Config {
             file: Some(path.to_path_buf()),
-            field: toml_location(&text, &e),
+            field: toml_location(text, &e),
             reason: e.message().to_string(),
         })?;
         // Absolute, so that the effective configuration saved in a run folder
         // still names the same files when it is read back from there.
-        let base = absolute_dir(path.parent());
+        let base = absolute_dir(base);
         let resolve = |p: &mut Option<PathBuf>| {
             if let Some(q) = p
                 && q.is_relative()

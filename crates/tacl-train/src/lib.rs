@@ -12,7 +12,9 @@
 //! * [`metrics`], [`logger`]: `metrics.jsonl` and TensorBoard event files;
 //! * [`policy`]: the observation layout and the learner of a run;
 //! * [`export`]: a checkpoint's learner and its ONNX export.
-//! * [`bench`]: `tacl bench train`, the loop timed by phase.
+//! * [`bench`]: `tacl bench train`, the loop timed by phase;
+//! * [`environment`]: the environments and task source without the learner
+//!   (the Python package, `tacl rollout`).
 //!
 //! A run folder holds `config.toml` (the effective configuration),
 //! `metrics.jsonl`, `tb/` and `checkpoints/ckpt_<iteration>/`.
@@ -24,6 +26,7 @@ pub mod checkpoint;
 pub mod config;
 pub mod curriculum;
 pub mod dist;
+pub mod environment;
 pub mod error;
 pub mod export;
 pub mod logger;

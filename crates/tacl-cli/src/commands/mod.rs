@@ -9,5 +9,6 @@ pub mod export;
 pub mod map;
 pub mod plot;
 pub mod render;
+pub mod rollout;
 pub mod train;
 pub mod view;

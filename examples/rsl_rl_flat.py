@@ -1,0 +1,100 @@
+"""Train the Go2 on flat ground with rsl_rl's PPO on the tacl environment.
+
+    .venv/bin/pip install ./python rsl-rl-lib==5.5.1
+    .venv/bin/python examples/rsl_rl_flat.py --iterations 250 --out out/rsl-rl-flat
+
+The environment is `configs/go2-flat-cpu-noest.toml`'s (256 Go2s, RandST
+trajectories on flat ground, 24 steps per environment an iteration: tacl's
+own flat-ground run B of docs/learning.md), the learner rsl_rl's PPO with
+tacl's PPO hyper-parameters and network sizes. Every iteration appends one
+JSON line to <out>/curve.jsonl: env steps, wall seconds, and the waypoint
+completion and return of the last 100 finished episodes (the figures tacl's
+metrics.jsonl logs as episode.waypoint_completion and episode.return).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import pathlib
+import time
+
+import torch
+
+import tacl
+from rsl_rl.runners import OnPolicyRunner
+from tacl.rsl_rl import RslRlEnv
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+
+
+def train_cfg(steps_per_env: int) -> dict:
+    hidden = [256, 128, 64]
+    return {
+        "num_steps_per_env": steps_per_env,
+        "save_interval": 10**9,
+        "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
+        "multi_gpu": None,
+        "algorithm": {
+            "class_name": "PPO",
+            "num_learning_epochs": 5,
+            "num_mini_batches": 4,
+            "clip_param": 0.2,
+            "gamma": 0.99,
+            "lam": 0.95,
+            "value_loss_coef": 1.0,
+            "entropy_coef": 0.01,
+            "learning_rate": 2e-4,
+            "max_grad_norm": 1.0,
+            "schedule": "adaptive",
+            "desired_kl": 0.01,
+        },
+        "actor": {
+            "class_name": "MLPModel",
+            "hidden_dims": hidden,
+            "activation": "elu",
+            "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": 1.0},
+        },
+        "critic": {"class_name": "MLPModel", "hidden_dims": hidden, "activation": "elu"},
+        "logger": "tensorboard",
+    }
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--config", type=pathlib.Path, default=ROOT / "configs/go2-flat-cpu-noest.toml")
+    p.add_argument("--iterations", type=int, default=250)
+    p.add_argument("--out", type=pathlib.Path, default=ROOT / "out/rsl-rl-flat")
+    p.add_argument("--threads", type=int, default=2)
+    args = p.parse_args()
+    torch.set_num_threads(args.threads)
+    torch.manual_seed(1)
+    args.out.mkdir(parents=True, exist_ok=True)
+    env = RslRlEnv(args.config, run_dir=args.out / "tasks", steps_per_iteration=24)
+    runner = OnPolicyRunner(env, train_cfg(24), log_dir=str(args.out / "tb"), device="cpu")
+    t0 = time.time()
+    with open(args.out / "curve.jsonl", "w") as f:
+        for it in range(1, args.iterations + 1):
+            runner.learn(num_learning_iterations=1)
+            c = sum(env.completion) / max(len(env.completion), 1)
+            r = sum(env.returns) / max(len(env.returns), 1)
+            rec = {
+                "iteration": it,
+                "env_steps": env.env_steps,
+                "wall_s": time.time() - t0,
+                "waypoint_completion": c,
+                "return": r,
+            }
+            f.write(json.dumps(rec) + "\n")
+            f.flush()
+            if it % 10 == 0 or it == args.iterations:
+                print(
+                    f"iteration {it}/{args.iterations}  {env.env_steps} env steps  "
+                    f"completion {100 * c:.1f} %  return {r:.2f}  wall {rec['wall_s']:.0f} s",
+                    flush=True,
+                )
+    torch.save(runner.alg.actor.state_dict(), args.out / "actor.pt")
+
+
+if __name__ == "__main__":
+    main()
