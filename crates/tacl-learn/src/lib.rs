@@ -4,7 +4,8 @@
 //!
 //! * [`modules`]: the asymmetric actor-critic;
 //! * [`storage`]: rollout storage, time-out bootstrap and GAE;
-//! * [`ppo`]: the update.
+//! * [`ppo`]: the update;
+//! * [`student`]: the depth student's encoder and DAgger loss (stage 2).
 
 #![warn(missing_docs)]
 
@@ -15,6 +16,7 @@ pub mod modules;
 pub mod optim;
 pub mod ppo;
 pub mod storage;
+pub mod student;
 
 pub use error::{LearnError, Result};
 pub use modules::{ActorCritic, Estimator, ObsLayout, PolicyConfig};

@@ -285,6 +285,17 @@ impl ActorCritic {
     /// Action mean; `hist_encoding` takes the latent from the history encoder
     /// instead of the privileged encoder.
     pub fn actor_mean(&self, obs: &Tensor, hist_encoding: bool) -> Tensor {
+        self.actor_mean_with(obs, None, hist_encoding)
+    }
+
+    /// [`Self::actor_mean`] with `scan_latent` in place of the scan
+    /// encoder's output (the depth student's latent), when given.
+    pub fn actor_mean_with(
+        &self,
+        obs: &Tensor,
+        scan_latent: Option<&Tensor>,
+        hist_encoding: bool,
+    ) -> Tensor {
         let l = &self.layout;
         let mut at = 0i64;
         let mut take = |n: usize| {
@@ -298,8 +309,10 @@ impl ActorCritic {
         let pl = take(l.n_priv_latent);
         let hist = take(l.n_proprio * l.history_len);
         let mut parts = vec![proprio];
-        if let Some(enc) = &self.scan_encoder {
-            parts.push(enc.forward(&scan));
+        match (scan_latent, &self.scan_encoder) {
+            (Some(z), _) => parts.push(z.shallow_clone()),
+            (None, Some(enc)) => parts.push(enc.forward(&scan)),
+            (None, None) => {}
         }
         if l.n_priv_explicit > 0 {
             parts.push(pe);

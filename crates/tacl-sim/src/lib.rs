@@ -8,11 +8,14 @@
 //!   assembly, and the named reward terms;
 //! * [`config`]: every setting, TOML, with the reference's defaults;
 //! * [`task`]: where the trajectories come from;
+//! * [`camera`]: the student's depth camera (rays against the height map
+//!   and the robot's geoms, Extreme Parkour's image pipeline);
 //! * [`bench`]: the simulator benchmark.
 
 #![warn(missing_docs)]
 
 pub mod bench;
+pub mod camera;
 pub mod config;
 pub mod env;
 pub mod error;

@@ -5,7 +5,8 @@
 //! * [`io`]: 16-bit PNG and `.npy` files with a JSON sidecar, written atomically;
 //! * [`layers`]: cliff edges, pits and the traversable-waypoint mask;
 //! * [`generate`]: the seeded map generators `map-a` and `map-hcl`;
-//! * [`preview`]: shaded-relief pictures with waypoints.
+//! * [`preview`]: shaded-relief pictures with waypoints;
+//! * [`raycast`]: rays against the surface as MuJoCo's height field has it.
 
 #![warn(missing_docs)]
 
@@ -15,6 +16,7 @@ pub mod heightmap;
 pub mod io;
 pub mod layers;
 pub mod preview;
+pub mod raycast;
 
 pub use error::{Result, TerrainError};
 pub use generate::Preset;

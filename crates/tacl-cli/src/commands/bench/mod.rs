@@ -8,6 +8,7 @@ use tacl_terrain::generate::map_a::{self, MapAConfig};
 use tacl_terrain::{HeightMap, TerrainLayers, TraversabilityConfig};
 
 mod curriculum;
+mod depth;
 mod ppo;
 mod sim;
 mod train;
@@ -35,6 +36,9 @@ enum BenchKind {
     /// source and curriculum updates; no checkpoint writes), by phase, against
     /// the bare mj_step rate of the same threads, model and terrain.
     Train(train::TrainArgs),
+    /// The student's depth camera: rays/s and frames/s of walking robots'
+    /// cameras on map-a (seed 1), rays against the height map and the legs.
+    Depth(depth::DepthArgs),
 }
 
 /// Runs `tacl bench`.
@@ -44,6 +48,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         BenchKind::Ppo(a) => ppo::run(a),
         BenchKind::Curriculum(a) => curriculum::run(a),
         BenchKind::Train(a) => train::run(a),
+        BenchKind::Depth(a) => depth::run(a),
     }
 }
 
