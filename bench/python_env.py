@@ -1,10 +1,12 @@
 """Per-step overhead of the Python environment: `tacl.Env.step` from Python
-against `tacl bench sim` (the same environments stepped from Rust), on the
-same threads, interleaved, with uniform random actions in [-1, 1].
+against the same environments stepped from Rust (`tacl rollout` without
+`--out`: the same configuration, the same `Environment`, only the stepping
+timed), on the same threads, interleaved, with uniform random actions in
+[-1, 1]; and `tacl bench sim` (which also records every physics step's
+torques for its bare-`mj_step` replay) for reference.
 
-Both step the default Go2 on the default map-a with RandST tasks (the
-configuration `tacl bench sim` uses). Prints JSON on stdout: policy steps/s
-of each round and the medians.
+All step the default Go2 on the default map-a with RandST tasks. Prints JSON
+on stdout: policy steps/s of each round and the medians.
 
     .venv/bin/python bench/python_env.py --envs 256 --threads 2 --seconds 10 --rounds 3
 """
@@ -24,9 +26,15 @@ import tacl
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 
 
+def config(envs: int, threads: int) -> str:
+    return (
+        'seed = 1\n[map]\npreset = "map-a"\n[tasks]\nsource = "randst"\n'
+        f"[runner]\nnum_envs = {envs}\nnum_threads = {threads}\n"
+    )
+
+
 def python_round(envs: int, threads: int, seconds: float) -> float:
-    env = tacl.Env({"seed": 1, "map": {"preset": "map-a"}, "tasks": {"source": "randst"},
-                    "runner": {"num_envs": envs, "num_threads": threads}})
+    env = tacl.Env(config(envs, threads))
     rng = np.random.default_rng(1)
     actions = [rng.uniform(-1, 1, (envs, 12)).astype(np.float32) for _ in range(16)]
     for k in range(20):  # warm-up
@@ -38,7 +46,19 @@ def python_round(envs: int, threads: int, seconds: float) -> float:
     return steps * envs / (time.perf_counter() - t0)
 
 
-def rust_round(tacl_bin: str, envs: int, threads: int, seconds: float) -> float:
+def rollout_round(tacl_bin: str, envs: int, threads: int, steps: int) -> float:
+    with tempfile.TemporaryDirectory() as d:
+        cfg = pathlib.Path(d) / "run.toml"
+        cfg.write_text(config(envs, threads))
+        r = subprocess.run(
+            [tacl_bin, "rollout", "--config", str(cfg), "--steps", str(steps)],
+            check=True, capture_output=True, text=True,
+        )
+        # "rollout: N steps of M environments, X policy steps/s (stepping only)"
+        return float(r.stdout.split(", ")[1].split()[0])
+
+
+def bench_sim_round(tacl_bin: str, envs: int, threads: int, seconds: float) -> float:
     with tempfile.TemporaryDirectory() as d:
         out = pathlib.Path(d) / "sim.json"
         subprocess.run(
@@ -57,19 +77,26 @@ def main() -> None:
     p.add_argument("--rounds", type=int, default=3)
     p.add_argument("--tacl", default=str(ROOT / "target/release/tacl"))
     a = p.parse_args()
-    py, rs = [], []
+    py, rs, sim = [], [], []
     for _ in range(a.rounds):
-        rs.append(rust_round(a.tacl, a.envs, a.threads, a.seconds))
         py.append(python_round(a.envs, a.threads, a.seconds))
+        # About the same stepping time as the Python round.
+        steps = max(20, int(py[-1] * a.seconds / a.envs))
+        rs.append(rollout_round(a.tacl, a.envs, a.threads, steps))
+        sim.append(bench_sim_round(a.tacl, a.envs, a.threads, a.seconds))
+    med = statistics.median
     out = {
         "envs": a.envs,
         "threads": a.threads,
         "seconds": a.seconds,
-        "rust_policy_steps_per_s": rs,
         "python_policy_steps_per_s": py,
-        "rust_median": statistics.median(rs),
-        "python_median": statistics.median(py),
-        "python_over_rust": statistics.median(py) / statistics.median(rs),
+        "rust_rollout_policy_steps_per_s": rs,
+        "bench_sim_policy_steps_per_s": sim,
+        "python_median": med(py),
+        "rust_rollout_median": med(rs),
+        "bench_sim_median": med(sim),
+        "python_over_rust_rollout": med(py) / med(rs),
+        "python_step_overhead_us": 1e6 * a.envs * (1 / med(py) - 1 / med(rs)),
     }
     print(json.dumps(out, indent=2))
 
