@@ -75,7 +75,7 @@ fn depth_equals_mj_ray_on_terrain_and_robot() {
     let mut robot = RobotGeoms::new(&tm.models[0], base);
     robot.update(&d);
     let far = cam.config().far_m as f64;
-    let grid = RayGrid::new(&map);
+    let grid = RayGrid::new(std::sync::Arc::new(map.clone()));
     let (mut both, mut on_robot, mut worst) = (0usize, 0usize, 0.0f64);
     let mut disagree = 0usize;
     let terrain_geom = tm.layout.terrain_geom;
@@ -141,7 +141,12 @@ fn a_block_ahead_left_appears_in_the_upper_left_and_near() {
     let cam = DepthCamera::new(cfg.clone()).unwrap();
     let pose = CameraPose::of_base(&cfg, d.xpos()[base], d.xmat()[base], 0.0);
     let mut img = vec![0.0; cam.raw_len()];
-    cam.render(&RayGrid::new(&map), None, &pose, &mut img);
+    cam.render(
+        &RayGrid::new(std::sync::Arc::new(map.clone())),
+        None,
+        &pose,
+        &mut img,
+    );
     let (w, h) = (cfg.width_px, cfg.height_px);
     let mean = |rows: std::ops::Range<usize>, cols: std::ops::Range<usize>| {
         let n = (rows.len() * cols.len()) as f32;
@@ -160,4 +165,110 @@ fn a_block_ahead_left_appears_in_the_upper_left_and_near() {
     // The bottom rows see the ground just ahead; the top rows, sky (far).
     assert!(mean(h - 4..h, 0..w) < 1.0);
     assert!(mean(0..2, w / 2..w) >= cfg.far_m - 1e-3);
+}
+
+/// Two quiet Go2s on the scene, and their rig.
+fn rig_setup(
+    latency: usize,
+) -> (
+    tacl_sim::VecEnv,
+    tacl_sim::FixedTasks,
+    tacl_sim::camera::DepthRig,
+) {
+    use tacl_sim::{FixedTasks, Trajectory, VecEnv};
+    let mut cfg = EnvConfig {
+        randomization: RandomizationConfig::off(),
+        ..Default::default()
+    };
+    cfg.episode.reset_joint_offset_rad = [0.0, 0.0];
+    let map = std::sync::Arc::new(scene());
+    let mut env = VecEnv::new(cfg, &RobotSpec::go2(), map, 2, 1, 1).unwrap();
+    let t = |id, y: f32| Trajectory {
+        id,
+        waypoints_m: vec![[2.6, y], [4.6, y]],
+        level: None,
+    };
+    let mut tasks = FixedTasks::new(vec![t(0, 3.2), t(1, 2.3)]);
+    env.reset(&mut tasks).unwrap();
+    let cam = DepthCameraConfig {
+        latency_frames: latency,
+        ..Default::default()
+    };
+    let rig = tacl_sim::camera::DepthRig::new(cam, &env, 1, 7).unwrap();
+    (env, tasks, rig)
+}
+
+fn frame_of(rig: &tacl_sim::camera::DepthRig, i: usize) -> Vec<f32> {
+    let len = rig.camera().output_len();
+    rig.frames()[i * len..(i + 1) * len].to_vec()
+}
+
+#[test]
+fn frames_come_every_five_steps_one_frame_late() {
+    let (mut env, mut tasks, mut rig) = rig_setup(1);
+    let zeros = vec![0.0; 2 * NUM_JOINTS];
+    let none = [false, false];
+    assert!(rig.observe(&env, &none), "the first call renders");
+    let first = frame_of(&rig, 0);
+    let mut renders = vec![];
+    let mut seen = vec![first.clone()];
+    for k in 1..=10 {
+        if k == 3 || k == 8 {
+            // Carry robot 0 forward (towards the block), so that frames differ.
+            let (mut pos, quat) = env.base_pose(0);
+            pos[0] += 0.3;
+            env.set_base_state(0, pos, quat, [0.0; 3], [0.0; 3]);
+        }
+        env.step(&zeros, &mut tasks).unwrap();
+        if rig.observe(&env, env.dones()) {
+            renders.push(k);
+            seen.push(frame_of(&rig, 0));
+        }
+    }
+    assert_eq!(renders, [5, 10]);
+    // One frame of latency: the render at step 5 shows the frame of step 0;
+    // the one at step 10, the frame of step 5 (which differs: the robot moved).
+    assert_eq!(seen[1], first);
+    assert_ne!(seen[2], seen[1]);
+    let (_, _, mut now) = rig_setup(0);
+    assert!(now.observe(&env, &none));
+    assert_eq!(frame_of(&now, 0), {
+        // With no latency the rig shows the current view; rendering again at
+        // once gives the same frame.
+        let mut again = now;
+        again.restart();
+        again.observe(&env, &none);
+        frame_of(&again, 0)
+    });
+}
+
+#[test]
+fn a_new_episode_starts_with_its_own_frame_and_pitches_are_drawn_per_environment() {
+    let (mut env, mut tasks, mut rig) = rig_setup(1);
+    let zeros = vec![0.0; 2 * NUM_JOINTS];
+    rig.observe(&env, &[false, false]);
+    let old = frame_of(&rig, 0);
+    for _ in 1..5 {
+        env.step(&zeros, &mut tasks).unwrap();
+        rig.observe(&env, &[false, false]);
+    }
+    let (mut pos, quat) = env.base_pose(0);
+    pos[0] += 0.4;
+    env.set_base_state(0, pos, quat, [0.0; 3], [0.0; 3]);
+    // Environment 0 "restarted" in this step: at the render its history is
+    // its new frame only; environment 1 still sees its old frame.
+    let before1 = frame_of(&rig, 1);
+    env.step(&zeros, &mut tasks).unwrap();
+    assert!(rig.observe(&env, &[true, false]));
+    let mut fresh = rig_setup(0).2;
+    fresh.observe(&env, &[false, false]);
+    assert_ne!(frame_of(&rig, 0), old);
+    assert_eq!(frame_of(&rig, 0), frame_of(&fresh, 0));
+    assert_eq!(frame_of(&rig, 1), before1);
+    let p = rig.pitch_rad();
+    assert!(p.iter().all(|x| x.abs() <= 5f64.to_radians() + 1e-12));
+    assert_ne!(p[0], p[1]);
+    assert_eq!(p, rig_setup(1).2.pitch_rad());
+    // Frames are normalised to [-0.5, 0.5] (bicubic may overshoot a little).
+    assert!(rig.frames().iter().all(|v| (-0.55..=0.55).contains(v)));
 }

@@ -8,6 +8,8 @@
 //! lowest sample are not modelled: rays that leave the map's footprint miss.
 //! Heights are f32 metres, distances f32: about 0.1 mm at 2 m.
 
+use std::sync::Arc;
+
 use crate::HeightMap;
 
 /// Cells per side of a block of [`RayGrid`].
@@ -17,16 +19,16 @@ const BLOCK: usize = 8;
 /// ray skips whole blocks it passes above (most of a depth camera's rays
 /// travel above the ground before they meet it, or never do).
 #[derive(Clone, Debug)]
-pub struct RayGrid<'a> {
-    map: &'a HeightMap,
+pub struct RayGrid {
+    map: Arc<HeightMap>,
     bnx: usize,
     block_max: Vec<f32>,
     max_m: f32,
 }
 
-impl<'a> RayGrid<'a> {
+impl RayGrid {
     /// The grid of `map` (one pass over its samples).
-    pub fn new(map: &'a HeightMap) -> Self {
+    pub fn new(map: Arc<HeightMap>) -> Self {
         let (nx, ny) = (map.nx(), map.ny());
         let (bnx, bny) = ((nx - 1).div_ceil(BLOCK), (ny - 1).div_ceil(BLOCK));
         let mut block_max = vec![f32::NEG_INFINITY; bnx * bny];
@@ -48,22 +50,22 @@ impl<'a> RayGrid<'a> {
             }
         }
         Self {
+            max_m: map.range_m().1,
             map,
             bnx,
             block_max,
-            max_m: map.range_m().1,
         }
     }
 
     /// The map.
     pub fn map(&self) -> &HeightMap {
-        self.map
+        &self.map
     }
 
     /// Distance along `dir` (unit length, world frame) from `origin` to the
     /// first point of the surface within `max_t`, or `None`.
     pub fn ray(&self, origin: [f32; 3], dir: [f32; 3], max_t: f32) -> Option<f32> {
-        let map = self.map;
+        let map = &self.map;
         let cell = map.cell_m();
         let [ox, oy] = map.origin_m();
         let (nx, ny) = (map.nx(), map.ny());
@@ -101,7 +103,7 @@ impl<'a> RayGrid<'a> {
 
     /// The cells the ray crosses over `[ta, tb]`, in order.
     fn cells(&self, p: [f32; 3], d: [f32; 3], ta: f32, tb: f32) -> Option<f32> {
-        let map = self.map;
+        let map = &self.map;
         let nx = map.nx();
         let h = map.heights_m();
         let at = |ix: usize, iy: usize| h[iy * nx + ix];
@@ -134,13 +136,6 @@ impl<'a> RayGrid<'a> {
             }
         }
     }
-}
-
-/// Distance along `dir` (unit length, world frame) from `origin` to the
-/// first point of `map`'s surface within `max_t`, or `None` (one ray; a
-/// camera's many rays share a [`RayGrid`]).
-pub fn ray_heightmap(map: &HeightMap, origin: [f32; 3], dir: [f32; 3], max_t: f32) -> Option<f32> {
-    RayGrid::new(map).ray(origin, dir, max_t)
 }
 
 /// `[0, max_t]` clipped to the footprint `[0, xmax] x [0, ymax]` of a ray
@@ -276,14 +271,16 @@ mod tests {
     fn a_ray_straight_down_hits_the_height_below() {
         let mut h = vec![0.0f32; 20 * 20];
         h[5 * 20 + 7] = 0.4;
-        let map = HeightMap::new("t", 20, 20, 0.1, [0.0, 0.0], h).unwrap();
-        let t = ray_heightmap(&map, [0.7, 0.5, 1.0], [0.0, 0.0, -1.0], 5.0).unwrap();
+        let map = RayGrid::new(Arc::new(
+            HeightMap::new("t", 20, 20, 0.1, [0.0, 0.0], h).unwrap(),
+        ));
+        let t = map.ray([0.7, 0.5, 1.0], [0.0, 0.0, -1.0], 5.0).unwrap();
         assert!((t - 0.6).abs() < 1e-5, "{t}");
-        let t = ray_heightmap(&map, [1.5, 1.5, 1.0], [0.0, 0.0, -1.0], 5.0).unwrap();
+        let t = map.ray([1.5, 1.5, 1.0], [0.0, 0.0, -1.0], 5.0).unwrap();
         assert!((t - 1.0).abs() < 1e-5, "{t}");
         // Beyond the range, or off the map: no hit.
-        assert!(ray_heightmap(&map, [1.5, 1.5, 1.0], [0.0, 0.0, -1.0], 0.9).is_none());
-        assert!(ray_heightmap(&map, [5.0, 1.5, 1.0], [0.0, 0.0, -1.0], 5.0).is_none());
+        assert!(map.ray([1.5, 1.5, 1.0], [0.0, 0.0, -1.0], 0.9).is_none());
+        assert!(map.ray([5.0, 1.5, 1.0], [0.0, 0.0, -1.0], 5.0).is_none());
     }
 
     #[test]
@@ -300,13 +297,15 @@ mod tests {
                 }
             })
             .collect();
-        let map = HeightMap::new("t", nx, ny, 0.05, [0.0, 0.0], h).unwrap();
-        let t = ray_heightmap(&map, [0.2, 0.5, 0.1], [1.0, 0.0, 0.0], 5.0).unwrap();
+        let map = RayGrid::new(Arc::new(
+            HeightMap::new("t", nx, ny, 0.05, [0.0, 0.0], h).unwrap(),
+        ));
+        let t = map.ray([0.2, 0.5, 0.1], [1.0, 0.0, 0.0], 5.0).unwrap();
         // The face runs from (0.95, 0) to (1.0, 0.3): z = 0.1 at x = 0.95 + 0.05/3.
         assert!((t - (0.75 + 0.05 / 3.0)).abs() < 1e-4, "{t}");
         // A ray from above towards the far side lands on the top.
         let d = norm([1.0, 0.0, -1.0]);
-        let t = ray_heightmap(&map, [1.0, 0.5, 1.0], d, 5.0).unwrap();
+        let t = map.ray([1.0, 0.5, 1.0], d, 5.0).unwrap();
         assert!((t - 0.7 * 2f32.sqrt()).abs() < 1e-4, "{t}");
     }
 
@@ -318,7 +317,7 @@ mod tests {
         let h: Vec<f32> = (0..nx * ny)
             .map(|k| {
                 let (x, y) = ((k % nx) as f32, (k / nx) as f32);
-                let block = if (x as usize / 13 + y as usize / 11) % 3 == 0 {
+                let block = if (x as usize / 13 + y as usize / 11).is_multiple_of(3) {
                     0.3
                 } else {
                     0.0
@@ -326,8 +325,8 @@ mod tests {
                 block + 0.05 * (0.3 * x).sin() + rng.random_range(0.0..0.01)
             })
             .collect();
-        let map = HeightMap::new("t", nx, ny, 0.05, [1.0, -2.0], h).unwrap();
-        let grid = RayGrid::new(&map);
+        let map = Arc::new(HeightMap::new("t", nx, ny, 0.05, [1.0, -2.0], h).unwrap());
+        let grid = RayGrid::new(map.clone());
         let (mut hits, mut n) = (0, 0);
         for _ in 0..4000 {
             let o = [

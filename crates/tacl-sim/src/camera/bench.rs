@@ -79,7 +79,7 @@ pub fn run(
         })
         .collect();
     let pool = worker_pool(threads)?;
-    let grid = RayGrid::new(&map);
+    let grid = RayGrid::new(map.clone());
     let (raw_len, out_len) = (cam.raw_len(), cam.output_len());
     let mut frames = 0usize;
     let mut hits = 0usize;

@@ -15,12 +15,14 @@
 pub mod bench;
 mod geoms;
 mod image;
+mod rig;
 
 use serde::{Deserialize, Serialize};
 use tacl_terrain::raycast::RayGrid;
 
 pub use geoms::{Kind, Primitive, RobotGeoms};
 pub use image::Pipeline;
+pub use rig::DepthRig;
 
 use crate::error::{Result, SimError};
 

@@ -137,6 +137,11 @@ impl VecEnv {
         &self.scene.map
     }
 
+    /// The height map, shared.
+    pub fn map_arc(&self) -> Arc<HeightMap> {
+        self.scene.map.clone()
+    }
+
     /// The compiled model(s) and their indices.
     pub fn terrain_model(&self) -> &TerrainModel {
         &self.scene.model
