@@ -12,7 +12,9 @@
 pub mod bench;
 pub mod error;
 pub mod export;
+pub mod export_student;
 pub mod modules;
+mod onnx_graph;
 pub mod optim;
 pub mod ppo;
 pub mod storage;
