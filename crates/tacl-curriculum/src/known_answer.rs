@@ -48,15 +48,7 @@ pub struct LoopFigures {
 
 /// A uniform in [0, 1) from (seed, trajectory id, segment): splitmix64.
 pub fn outcome_uniform(seed: u64, trajectory_id: u64, segment: usize) -> f32 {
-    let mut z = seed ^ 0x9E37_79B9_7F4A_7C15;
-    for p in [trajectory_id, segment as u64] {
-        z = z
-            .wrapping_add(p.wrapping_mul(0xBF58_476D_1CE4_E5B9))
-            .wrapping_add(0x9E37_79B9_7F4A_7C15);
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-    }
+    let z = tacl_terrain::generate::mix_seed(seed, &[trajectory_id, segment as u64]);
     (z >> 40) as f32 / (1u64 << 24) as f32
 }
 

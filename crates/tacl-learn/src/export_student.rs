@@ -81,15 +81,23 @@ pub fn encoder_onnx(
     let e2 = b.act(&c2, Act::Elu, "conv2");
     let flat = b.node("Flatten", &[&e2], "flat");
     b.attr_int("axis", 1);
-    let gemm = |b: &mut Builder, x: &str, name: &str, act: Act| -> Result<String> {
-        let (wt, bs) = (
-            format!("{prefix}.{name}.weight"),
-            format!("{prefix}.{name}.bias"),
-        );
-        b.init_f32(&wt, &get(&format!("{name}.weight"))?);
-        b.init_f32(&bs, &get(&format!("{name}.bias"))?);
-        let y = b.node("Gemm", &[x, &wt, &bs], name);
+    // A linear layer `x W^T + b` from the parameters `w` and `bias`.
+    let linear = |b: &mut Builder, x: &str, w: &str, bias: &str, stem: &str| -> Result<String> {
+        let (wt, bs) = (format!("{prefix}.{w}"), format!("{prefix}.{bias}"));
+        b.init_f32(&wt, &get(w)?);
+        b.init_f32(&bs, &get(bias)?);
+        let y = b.node("Gemm", &[x, &wt, &bs], stem);
         b.attr_int("transB", 1);
+        Ok(y)
+    };
+    let gemm = |b: &mut Builder, x: &str, name: &str, act: Act| -> Result<String> {
+        let y = linear(
+            b,
+            x,
+            &format!("{name}.weight"),
+            &format!("{name}.bias"),
+            name,
+        )?;
         Ok(b.act(&y, act, name))
     };
     let f1 = gemm(&mut b, &flat, "fc1", Act::Elu)?;
@@ -110,19 +118,8 @@ pub fn encoder_onnx(
     // r = s(W_ir x + b_ir + W_hr h + b_hr), z likewise,
     // n = tanh(W_in x + b_in + r (W_hn h + b_hn)), h' = n + z (h - n).
     let hprev = b.node("Squeeze", &[STATE_IN, &axes0], "h");
-    let lin = |b: &mut Builder, x: &str, wname: &str, bname: &str, stem: &str| -> Result<String> {
-        let (wt, bs) = (
-            format!("{prefix}.gru.{wname}"),
-            format!("{prefix}.gru.{bname}"),
-        );
-        b.init_f32(&wt, &get(&format!("gru.{wname}"))?);
-        b.init_f32(&bs, &get(&format!("gru.{bname}"))?);
-        let y = b.node("Gemm", &[x, &wt, &bs], stem);
-        b.attr_int("transB", 1);
-        Ok(y)
-    };
-    let gi = lin(&mut b, &gru_in, "weight_ih_l0", "bias_ih_l0", "gi")?;
-    let gh = lin(&mut b, &hprev, "weight_hh_l0", "bias_hh_l0", "gh")?;
+    let gi = linear(&mut b, &gru_in, "gru.weight_ih_l0", "gru.bias_ih_l0", "gi")?;
+    let gh = linear(&mut b, &hprev, "gru.weight_hh_l0", "gru.bias_hh_l0", "gh")?;
     let hs = hidden as usize;
     let (ir, iz, inn) = (
         b.slice(&gi, 0, hs, "i_r"),

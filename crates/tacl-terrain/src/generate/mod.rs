@@ -66,7 +66,12 @@ impl std::fmt::Display for Preset {
 /// A generator for one part of a map, seeded from the map seed and the part's
 /// coordinates, so parts are independent of generation order and thread count.
 pub fn part_rng(seed: u64, parts: &[u64]) -> ChaCha8Rng {
-    // splitmix64 folding: well-mixed, platform-independent.
+    ChaCha8Rng::seed_from_u64(mix_seed(seed, parts))
+}
+
+/// `seed` folded with `parts` by splitmix64: well mixed, platform
+/// independent (seeds of map parts, counter-based draws).
+pub fn mix_seed(seed: u64, parts: &[u64]) -> u64 {
     let mut z = seed ^ 0x9E37_79B9_7F4A_7C15;
     for &p in parts {
         z = z
@@ -76,7 +81,7 @@ pub fn part_rng(seed: u64, parts: &[u64]) -> ChaCha8Rng {
         z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
         z ^= z >> 31;
     }
-    ChaCha8Rng::seed_from_u64(z)
+    z
 }
 
 /// Python's `round()` on a float: to nearest, ties to even.

@@ -65,6 +65,20 @@ fn map_a_energy() -> Result<(Arc<HeightMap>, HardEnergy)> {
     Ok((map, energy))
 }
 
+/// Refuses `--seconds` outside (0, 3600] and `--envs` outside [1, MAX_ENVS].
+fn check_seconds_and_envs(seconds: f64, envs: usize) -> Result<()> {
+    anyhow::ensure!(
+        seconds > 0.0 && seconds <= 3600.0,
+        "--seconds {seconds} is outside (0, 3600]"
+    );
+    anyhow::ensure!(
+        (1..=tacl_sim::MAX_ENVS).contains(&envs),
+        "--envs {envs} is outside [1, {}]",
+        tacl_sim::MAX_ENVS
+    );
+    Ok(())
+}
+
 /// Refuses a `--threads` list with a count outside [1, 256].
 fn check_threads(threads: &[usize]) -> Result<()> {
     let max = tacl_sim::MAX_THREADS;

@@ -44,18 +44,8 @@ struct SimScaling {
 
 /// Runs `tacl bench sim`.
 pub fn run(a: &SimArgs) -> Result<()> {
-    anyhow::ensure!(
-        a.seconds > 0.0 && a.seconds <= 3600.0,
-        "--seconds {} is outside (0, 3600]",
-        a.seconds
-    );
+    super::check_seconds_and_envs(a.seconds, a.envs)?;
     super::check_threads(&a.threads)?;
-    anyhow::ensure!(
-        (1..=tacl_sim::MAX_ENVS).contains(&a.envs),
-        "--envs {} is outside [1, {}]",
-        a.envs,
-        tacl_sim::MAX_ENVS
-    );
     let cfg = match &a.config {
         Some(p) => EnvConfig::load(p)?,
         None => EnvConfig::default(),
