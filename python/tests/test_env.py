@@ -98,3 +98,27 @@ def test_gymnasium_vector_env():
     assert isinstance(v, gym.vector.VectorEnv)
     with pytest.raises(ValueError, match="seed"):
         v.reset(seed=3)
+
+
+def test_the_depth_camera_from_python():
+    env = tacl.Env(CONFIG)
+    assert env.depth_frames is None
+    env.enable_depth_camera({"latency_frames": 1})
+    f = env.depth_frames
+    assert f.shape == (6, 58, 87) and f.dtype == np.float32
+    assert env.depth_updated
+    first = f.copy()
+    # Normalised to [-0.5, 0.5]; bicubic overshoots edges a little, unclipped as in the reference.
+    assert (-0.65 <= first).all() and (first <= 0.65).all()
+    # The ground ahead is nearer at the bottom of the image than at the top.
+    assert first[:, -5:, :].mean() < first[:, :5, :].mean()
+    updates = []
+    for k in range(1, 11):
+        env.step(np.zeros((6, 12), np.float32))
+        if env.depth_updated:
+            updates.append(k)
+    assert updates == [5, 10]
+    with pytest.raises(ValueError, match="camera"):
+        env.enable_depth_camera({"width_px": 2})
+    with pytest.raises(ValueError, match="unknown field"):
+        env.enable_depth_camera({"fov": 80})

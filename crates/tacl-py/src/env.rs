@@ -3,9 +3,10 @@
 
 use std::path::PathBuf;
 
-use numpy::{PyArray1, PyArray2, PyArrayMethods};
+use numpy::{PyArray1, PyArray2, PyArray3, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use tacl_sim::camera::{DepthCameraConfig, DepthRig};
 use tacl_sim::obs::{N_OBS, layout};
 use tacl_sim::robot::NUM_JOINTS;
 use tacl_train::environment::Environment;
@@ -28,6 +29,7 @@ pub struct PyEnv {
     rewards: Py<PyArray1<f32>>,
     dones: Py<PyArray1<bool>>,
     time_outs: Py<PyArray1<bool>>,
+    depth: Option<(DepthRig, Py<PyArray3<f32>>, bool)>,
     _scratch: Option<tempfile::TempDir>,
 }
 
@@ -49,7 +51,28 @@ impl PyEnv {
         d.as_slice_mut()?.copy_from_slice(e.dones());
         let mut t = self.time_outs.bind(py).readwrite();
         t.as_slice_mut()?.copy_from_slice(e.time_outs());
+        if let Some((rig, frames, _)) = &self.depth {
+            let mut f = frames.bind(py).readwrite();
+            f.as_slice_mut()?.copy_from_slice(rig.frames());
+        }
         Ok(())
+    }
+
+    /// Lets the depth rig see the last step (or a restart, `dones` all
+    /// false after `restart`).
+    fn observe_depth(&mut self, py: Python<'_>, restarted: bool) {
+        let env = &self.env.env;
+        if let Some((rig, _, updated)) = &mut self.depth {
+            if restarted {
+                rig.restart();
+            }
+            let dones: Vec<bool> = if restarted {
+                vec![false; env.num_envs()]
+            } else {
+                env.dones().to_vec()
+            };
+            *updated = errors::without_gil(py, || rig.observe(env, &dones));
+        }
     }
 
     fn outputs(&self, py: Python<'_>) -> StepOut {
@@ -94,6 +117,7 @@ impl PyEnv {
             rewards: PyArray1::zeros(py, n, false).unbind(),
             dones: PyArray1::zeros(py, n, false).unbind(),
             time_outs: PyArray1::zeros(py, n, false).unbind(),
+            depth: None,
             _scratch: scratch,
         };
         me.copy_out(py)?;
@@ -155,6 +179,7 @@ impl PyEnv {
         errors::without_gil(py, || env.restart(iteration).map_err(|e| e.to_string()))
             .map_err(errors::value)?;
         self.env.env.refresh_observations();
+        self.observe_depth(py, true);
         self.copy_out(py)?;
         Ok(self.obs.clone_ref(py))
     }
@@ -175,8 +200,53 @@ impl PyEnv {
         let env = &mut self.env;
         errors::without_gil(py, || env.step(&a).map_err(|e| e.to_string()))
             .map_err(errors::value)?;
+        self.observe_depth(py, false);
         self.copy_out(py)?;
         Ok(self.outputs(py))
+    }
+
+    /// Puts the depth camera of Extreme Parkour's student on every
+    /// environment (`config`: a dict of `DepthCameraConfig`'s fields,
+    /// docs/student.md; `seed` draws the pitches, default the run's seed):
+    /// a frame every `update_interval_steps` steps, `depth_frames` showing
+    /// the one `latency_frames` renders old. Renders the first frames now.
+    #[pyo3(signature = (config = None, seed = None, threads = None))]
+    fn enable_depth_camera(
+        &mut self,
+        py: Python<'_>,
+        config: Option<&Bound<'_, PyDict>>,
+        seed: Option<u64>,
+        threads: Option<usize>,
+    ) -> PyResult<()> {
+        let cfg: DepthCameraConfig = match config {
+            Some(d) => {
+                let json: String = py.import("json")?.call_method1("dumps", (d,))?.extract()?;
+                serde_json::from_str(&json).map_err(|e| errors::value(format!("camera: {e}")))?
+            }
+            None => DepthCameraConfig::default(),
+        };
+        let threads = threads.unwrap_or(self.env.cfg.runner.num_threads);
+        let seed = seed.unwrap_or(self.env.cfg.seed);
+        let rig = DepthRig::new(cfg, &self.env.env, threads, seed).map_err(errors::value)?;
+        let [w, h] = rig.camera().config().output_px;
+        let frames = PyArray3::zeros(py, [self.env.env.num_envs(), h, w], false).unbind();
+        self.depth = Some((rig, frames, false));
+        self.observe_depth(py, true);
+        self.copy_out(py)
+    }
+
+    /// The depth frames the policy sees, `(num_envs, height, width)`
+    /// (normalised to [-0.5, 0.5]); `None` without a camera. A buffer,
+    /// overwritten as the observations are.
+    #[getter]
+    fn depth_frames(&self, py: Python<'_>) -> Option<Py<PyArray3<f32>>> {
+        self.depth.as_ref().map(|(_, f, _)| f.clone_ref(py))
+    }
+
+    /// Whether the last step (or reset) brought new depth frames.
+    #[getter]
+    fn depth_updated(&self) -> bool {
+        self.depth.as_ref().is_some_and(|(_, _, u)| *u)
     }
 
     /// The segment labels of the last step: a dict of arrays `env`,

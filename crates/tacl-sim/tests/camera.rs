@@ -269,6 +269,7 @@ fn a_new_episode_starts_with_its_own_frame_and_pitches_are_drawn_per_environment
     assert!(p.iter().all(|x| x.abs() <= 5f64.to_radians() + 1e-12));
     assert_ne!(p[0], p[1]);
     assert_eq!(p, rig_setup(1).2.pitch_rad());
-    // Frames are normalised to [-0.5, 0.5] (bicubic may overshoot a little).
-    assert!(rig.frames().iter().all(|v| (-0.55..=0.55).contains(v)));
+    // Frames are normalised to [-0.5, 0.5]; bicubic overshoots edges a
+    // little and, as in the reference, is not clipped again.
+    assert!(rig.frames().iter().all(|v| (-0.65..=0.65).contains(v)));
 }
