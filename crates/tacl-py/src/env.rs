@@ -66,12 +66,9 @@ impl PyEnv {
             if restarted {
                 rig.restart();
             }
-            let dones: Vec<bool> = if restarted {
-                vec![false; env.num_envs()]
-            } else {
-                env.dones().to_vec()
-            };
-            *updated = errors::without_gil(py, || rig.observe(env, &dones));
+            // After a restart every history is refilled anyway: no dones.
+            let dones: &[bool] = if restarted { &[] } else { env.dones() };
+            *updated = errors::without_gil(py, || rig.observe(env, dones));
         }
     }
 

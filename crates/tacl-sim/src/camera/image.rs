@@ -53,7 +53,7 @@ impl Pipeline {
     /// `raw` (height x width planar depths, m) to the normalised image
     /// `out` (output height x width), with `offset_m` added before the clip.
     pub fn run(&mut self, cfg: &DepthCameraConfig, raw: &[f32], offset_m: f32, out: &mut [f32]) {
-        let (w, _) = (cfg.width_px, cfg.height_px);
+        let w = cfg.width_px;
         let [top, _bottom, left, _right] = cfg.crop_px;
         let (ch, cw) = cfg.cropped_px();
         let (near, far) = (cfg.near_m, cfg.far_m);

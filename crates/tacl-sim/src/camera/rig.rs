@@ -90,7 +90,7 @@ impl DepthRig {
     }
 
     /// Call after every `env.step` (and once after a reset or restart, with
-    /// `dones` all false): counts the step, remembers which environments
+    /// `dones` all false or empty): counts the step, remembers which environments
     /// restarted, and on a render step renders every environment. Returns
     /// whether new frames arrived.
     pub fn observe(&mut self, env: &VecEnv, dones: &[bool]) -> bool {
