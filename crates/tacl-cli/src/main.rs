@@ -23,6 +23,8 @@ enum Command {
     Demo(commands::demo::DemoArgs),
     /// Train a policy: `tacl train --config run.toml --out runs/name`.
     Train(commands::train::TrainArgs),
+    /// Distil a trained teacher into a depth student (DAgger, stage 2).
+    Distill(commands::distill::DistillArgs),
     /// Transition descriptors of given trajectories as PNGs.
     Descriptors(commands::descriptors::DescriptorsArgs),
     /// Learning curves of a run (PNG) from its metrics.jsonl.
@@ -108,6 +110,7 @@ fn main() -> std::process::ExitCode {
         Command::Render(a) => commands::render::run(a),
         Command::View(a) => commands::view::run(a),
         Command::Rollout(a) => commands::rollout::run(a),
+        Command::Distill(a) => commands::distill::run(a),
         Command::Eval(a) => commands::eval::run(a),
         Command::Experiment(a) => commands::experiment::run(a),
         Command::Plot(a) => commands::plot::run(a),

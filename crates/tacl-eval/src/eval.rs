@@ -21,7 +21,7 @@ use crate::error::{EvalError, Result};
 use crate::groups::mean_completion;
 pub use crate::groups::{FLAT_CROSSING_M, GroupRate, SegmentEnds, summarise};
 use crate::protocol::{self, Protocol, ProtocolConfig, Trial};
-use crate::rollout::{RolloutConfig, run_trials};
+use crate::rollout::{RolloutConfig, TeacherPolicy, TrialPolicy, run_trials};
 use crate::wilson::Rate;
 
 /// Options of one evaluation.
@@ -224,14 +224,8 @@ fn evaluator_accuracy_of(
     Ok(Some(right as f64 / segments.len() as f64))
 }
 
-/// Evaluates `protocol` on the checkpoint `iteration` (the newest if `None`)
-/// of the run in `run_dir`.
-pub fn evaluate(
-    run_dir: &Path,
-    iteration: Option<u64>,
-    protocol: Protocol,
-    opts: &EvalOptions,
-) -> Result<EvalReport> {
+/// Checks the options that do not depend on a run.
+pub fn check_options(opts: &EvalOptions) -> Result<()> {
     opts.protocol.validate()?;
     if opts.num_envs == 0 {
         return Err(EvalError::config(
@@ -249,12 +243,56 @@ pub fn evaluate(
             ),
         ));
     }
-    let t0 = std::time::Instant::now();
+    Ok(())
+}
+
+/// Evaluates `protocol` on the checkpoint `iteration` (the newest if `None`)
+/// of the run in `run_dir`, with its deployed actor.
+pub fn evaluate(
+    run_dir: &Path,
+    iteration: Option<u64>,
+    protocol: Protocol,
+    opts: &EvalOptions,
+) -> Result<EvalReport> {
+    check_options(opts)?;
     tacl_learn::tch::set_num_threads(opts.num_threads as i32);
     let run = load_run(run_dir, iteration)?;
     let state = tacl_train::checkpoint::Checkpoints::read_state(&run.checkpoint)?;
+    let subject = Subject {
+        run: run_dir.display().to_string(),
+        iteration: run.iteration,
+        env_steps: state.env_steps,
+        curriculum_of: Some(run_dir),
+    };
+    evaluate_policy(&run, &mut TeacherPolicy(&run.ppo), &subject, protocol, opts)
+}
+
+/// What an evaluation is of, for its report.
+pub struct Subject<'a> {
+    /// The run folder named in the report.
+    pub run: String,
+    /// Its training iterations.
+    pub iteration: u64,
+    /// Its environment steps.
+    pub env_steps: u64,
+    /// The curriculum run whose evaluator and sampler the random-feasible
+    /// figures read (the evaluated run itself; `None` for a student).
+    pub curriculum_of: Option<&'a Path>,
+}
+
+/// Evaluates `protocol` with `policy` on the map and trials of `run` (its
+/// configuration: map, robot, environment).
+pub fn evaluate_policy(
+    run: &LoadedRun,
+    policy: &mut dyn TrialPolicy,
+    subject: &Subject,
+    protocol: Protocol,
+    opts: &EvalOptions,
+) -> Result<EvalReport> {
+    check_options(opts)?;
+    let t0 = std::time::Instant::now();
     let terrain = load_terrain(&run.config)?;
-    let (map, trials) = build_trials(protocol, &run, &terrain, opts)?;
+    let (map, trials) = build_trials(protocol, run, &terrain, opts)?;
     if trials.is_empty() {
         return Err(EvalError::MapMismatch {
             protocol: protocol.name().into(),
@@ -270,7 +308,7 @@ pub fn evaluate(
             .unwrap_or_else(|_| ProgressStyle::default_bar())
             .progress_chars("=> "),
         );
-        b.set_message(format!("eval {protocol} @ {}", run.iteration));
+        b.set_message(format!("eval {protocol} @ {}", subject.iteration));
         b
     });
     let rc = RolloutConfig {
@@ -281,7 +319,7 @@ pub fn evaluate(
     };
     let env_cfg = run.config.effective_env();
     let (outcomes, segments) =
-        run_trials(&run.ppo, &env_cfg, map.clone(), &trials, &rc, bar.as_ref())?;
+        run_trials(policy, &env_cfg, map.clone(), &trials, &rc, bar.as_ref())?;
     let segment_ends = SegmentEnds::count(&segments, |_| true);
     let flat_segment_ends = SegmentEnds::count(&segments, |s| {
         let w = &trials[s.trajectory_id as usize].waypoints_m;
@@ -300,16 +338,19 @@ pub fn evaluate(
     let mut evaluator_accuracy = None;
     let mut sampler_energy = None;
     let method = run.config.tasks.source;
-    if protocol == Protocol::RandomFeasible && method.is_tacl() {
-        evaluator_accuracy = evaluator_accuracy_of(&run, &terrain.map, &trials, &segments)?;
-        sampler_energy = sampler_energy_at(run_dir, run.iteration);
+    if let Some(dir) = subject.curriculum_of
+        && protocol == Protocol::RandomFeasible
+        && method.is_tacl()
+    {
+        evaluator_accuracy = evaluator_accuracy_of(run, &terrain.map, &trials, &segments)?;
+        sampler_energy = sampler_energy_at(dir, run.iteration);
     }
     let n = outcomes.len().max(1) as f64;
     Ok(EvalReport {
         protocol,
-        run: run_dir.display().to_string(),
-        iteration: run.iteration,
-        env_steps: state.env_steps,
+        run: subject.run.clone(),
+        iteration: subject.iteration,
+        env_steps: subject.env_steps,
         method,
         success: Rate::of(outcomes.iter().map(|o| o.success)),
         mean_completion: mean_completion(outcomes.iter()),

@@ -39,6 +39,35 @@ pub struct RolloutConfig {
     pub robot: RobotSpec,
 }
 
+/// What acts in the trials: the teacher's deployed actor ([`TeacherPolicy`])
+/// or a policy with state of its own (the depth student, with its cameras).
+pub trait TrialPolicy {
+    /// Called once the environments exist and are reset.
+    fn start(&mut self, env: &VecEnv) -> Result<()>;
+    /// The actions (`num_envs x 12`) for the environments' observations.
+    fn act(&mut self, env: &VecEnv) -> Result<Vec<f32>>;
+    /// Called after every step of the environments.
+    fn stepped(&mut self, env: &VecEnv) -> Result<()>;
+}
+
+/// The deterministic actor of a learner: the deployed teacher (estimator
+/// where the run has one, no action noise).
+pub struct TeacherPolicy<'a>(pub &'a Ppo);
+
+impl TrialPolicy for TeacherPolicy<'_> {
+    fn start(&mut self, _env: &VecEnv) -> Result<()> {
+        Ok(())
+    }
+
+    fn act(&mut self, env: &VecEnv) -> Result<Vec<f32>> {
+        Ok(self.0.act_deterministic(env.observations()))
+    }
+
+    fn stepped(&mut self, _env: &VecEnv) -> Result<()> {
+        Ok(())
+    }
+}
+
 /// Hands out the trials in order, task id = trial index, then fillers.
 struct TrialQueue<'a> {
     trials: &'a [Trial],
@@ -62,12 +91,11 @@ impl TaskSource for TrialQueue<'_> {
     }
 }
 
-/// Runs every trial once with the deterministic actor of `ppo` (the
-/// deployed policy: estimator where the run has one, no action noise) and
-/// returns its outcome, in trial order, and the labelled segments of the
-/// trials (trajectory id = trial index).
+/// Runs every trial once with `policy` and returns its outcome, in trial
+/// order, and the labelled segments of the trials (trajectory id = trial
+/// index).
 pub fn run_trials(
-    ppo: &Ppo,
+    policy: &mut dyn TrialPolicy,
     env_cfg: &EnvConfig,
     map: Arc<HeightMap>,
     trials: &[Trial],
@@ -91,14 +119,14 @@ pub fn run_trials(
     let mut env = VecEnv::new(cfg, &rc.robot, map, n_envs, rc.num_threads, rc.seed)?;
     let mut queue = TrialQueue { trials, next: 0 };
     env.reset(&mut queue)?;
+    policy.start(&env)?;
     let mut outcomes: Vec<Option<TrialOutcome>> = vec![None; trials.len()];
     let mut segments = Vec::new();
     let mut done = 0usize;
-    let mut obs = vec![0.0f32; env.observations().len()];
     while done < trials.len() {
-        obs.copy_from_slice(env.observations());
-        let actions = ppo.act_deterministic(&obs);
+        let actions = policy.act(&env)?;
         env.step(&actions, &mut queue)?;
+        policy.stepped(&env)?;
         segments.extend(
             env.segment_outcomes()
                 .iter()

@@ -22,7 +22,7 @@ pub mod student;
 
 pub use error::{LearnError, Result};
 pub use modules::{ActorCritic, Estimator, ObsLayout, PolicyConfig};
-pub use ppo::{Ppo, PpoConfig, UpdateStats};
+pub use ppo::{Ppo, PpoConfig, UpdateStats, load_weights, read_checked};
 pub use storage::{RolloutStorage, Transition};
 /// Re-export of the framework, so dependants use the same version.
 pub use tch;

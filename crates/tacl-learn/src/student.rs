@@ -234,13 +234,15 @@ pub fn dagger_loss(
     yaw: &Tensor,
     yaw_target: &Tensor,
 ) -> Tensor {
-    let a = (student - teacher)
+    mean_l2_error(student, teacher) + mean_l2_error(yaw, yaw_target)
+}
+
+/// The mean over rows of the L2 norm of `a - b` (`[N, k]` each): one term
+/// of [`dagger_loss`].
+pub fn mean_l2_error(a: &Tensor, b: &Tensor) -> Tensor {
+    (a - b)
         .norm_scalaropt_dim(2.0, [1], false)
-        .mean(Kind::Float);
-    let y = (yaw - yaw_target)
-        .norm_scalaropt_dim(2.0, [1], false)
-        .mean(Kind::Float);
-    a + y
+        .mean(Kind::Float)
 }
 
 /// Parameter count of a module built under a var store.

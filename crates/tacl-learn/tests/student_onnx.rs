@@ -104,3 +104,70 @@ fn the_onnx_encoder_steps_as_the_rust_one_with_its_state_explicit() {
     // The state mattered: the last step's state is not the first's.
     assert!(onnx_state.iter().any(|v| v.abs() > 1e-3));
 }
+
+#[test]
+fn the_onnx_student_actor_acts_as_the_rust_one_on_the_history_latent() {
+    use tacl_learn::{ActorCritic, ObsLayout, PolicyConfig};
+    tch::manual_seed(4);
+    let layout = ObsLayout {
+        n_proprio: 53,
+        n_scan: 132,
+        n_priv_explicit: 9,
+        n_priv_latent: 29,
+        history_len: 10,
+    };
+    let vs = nn::VarStore::new(Device::Cpu);
+    let ac = ActorCritic::new(&vs.root(), layout, 12, &PolicyConfig::default());
+    let bytes =
+        tacl_learn::export::student_actor_onnx(&ac, &vs.variables(), 32, false, &[]).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("actor.onnx");
+    std::fs::write(&path, &bytes).unwrap();
+    let n = 4usize;
+    let model = tract_onnx::onnx()
+        .model_for_path(&path)
+        .unwrap()
+        .with_input_fact(0, f32::fact([n, layout.num_obs()]).into())
+        .unwrap()
+        .with_input_fact(1, f32::fact([n, 32]).into())
+        .unwrap()
+        .into_optimized()
+        .unwrap()
+        .into_runnable()
+        .unwrap();
+    let obs = Tensor::randn(
+        [n as i64, layout.num_obs() as i64],
+        (Kind::Float, Device::Cpu),
+    );
+    let latent = Tensor::rand([n as i64, 32], (Kind::Float, Device::Cpu)) - 0.5;
+    let want = tch::no_grad(|| ac.actor_mean_with(&obs, Some(&latent), true));
+    let out = model
+        .run(tvec!(
+            tract_ndarray::Array2::from_shape_vec((n, layout.num_obs()), to_vec(&obs))
+                .unwrap()
+                .into_tvalue(),
+            tract_ndarray::Array2::from_shape_vec((n, 32), to_vec(&latent))
+                .unwrap()
+                .into_tvalue(),
+        ))
+        .unwrap();
+    let got: Vec<f32> = out[0]
+        .to_plain_array_view::<f32>()
+        .unwrap()
+        .iter()
+        .copied()
+        .collect();
+    let w = to_vec(&want);
+    assert_eq!(got.len(), w.len());
+    let worst = got
+        .iter()
+        .zip(&w)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0f32, f32::max);
+    assert!(worst < 1e-4, "largest difference {worst}");
+    // The history is read: the privileged-encoder actor differs.
+    let other = to_vec(&tch::no_grad(|| {
+        ac.actor_mean_with(&obs, Some(&latent), false)
+    }));
+    assert!(other.iter().zip(&w).any(|(a, b)| (a - b).abs() > 1e-3));
+}

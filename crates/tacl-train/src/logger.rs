@@ -1,5 +1,6 @@
 //! Run logs: `metrics.jsonl` (one JSON object per iteration) and TensorBoard
-//! event files under `tb/`, with the same scalars.
+//! event files under `tb/`, with the same scalars. Records are
+//! [`crate::metrics::MetricsRecord`]s in a training run.
 
 use std::fs;
 use std::io::Write;
@@ -8,7 +9,6 @@ use std::path::{Path, PathBuf};
 use tensorboard_rs::summary_writer::SummaryWriter;
 
 use crate::error::{Result, TrainError};
-use crate::metrics::MetricsRecord;
 
 /// What the resume filter reads of a line: its iteration.
 #[derive(serde::Deserialize)]
@@ -61,10 +61,11 @@ impl Logger {
         })
     }
 
-    /// Logs one iteration; the record's numbers (nested names joined with
+    /// Logs one iteration (a [`MetricsRecord`], or another serialisable
+    /// record: the distillation's); the record's numbers (nested names joined with
     /// `/`) also go to TensorBoard at step `iteration`. The line goes through
     /// a `serde_json::Value`, so its keys are sorted.
-    pub fn log(&mut self, iteration: u64, record: &MetricsRecord) -> Result<()> {
+    pub fn log(&mut self, iteration: u64, record: &impl serde::Serialize) -> Result<()> {
         let record =
             serde_json::to_value(record).map_err(|e| TrainError::io(&self.jsonl_path, e))?;
         let line = record.to_string();

@@ -8,7 +8,8 @@ use tacl_eval::{EvalOptions, Protocol, ProtocolConfig};
 /// Arguments of `tacl eval`.
 #[derive(clap::Args, Debug)]
 pub struct EvalArgs {
-    /// Run folder.
+    /// Run folder: a training run (its policy), or a distillation of
+    /// `tacl distill` (its depth student, on the teacher's map).
     #[arg(long)]
     pub run: PathBuf,
     /// Checkpoint (iterations done); default the newest.
@@ -72,7 +73,18 @@ pub fn run(a: &EvalArgs) -> Result<()> {
         seed: a.seed,
         progress: true,
     };
-    let r = tacl_eval::evaluate(&a.run, a.checkpoint, protocol, &opts)?;
+    let student = tacl_distill::run_dir::is_distill_run(&a.run);
+    anyhow::ensure!(
+        !(student && a.video.is_some()),
+        "--video renders a teacher's trials; {} is a distillation (its teacher is in {}/teacher)",
+        a.run.display(),
+        a.run.display()
+    );
+    let r = if student {
+        tacl_distill::eval::evaluate(&a.run, a.checkpoint, protocol, &opts)?
+    } else {
+        tacl_eval::evaluate(&a.run, a.checkpoint, protocol, &opts)?
+    };
     let pct = |x: f64| 100.0 * x;
     println!(
         "{} on {} (iteration {}, {} env steps): success {:.1} % [{:.1}, {:.1}] over {} trials, \

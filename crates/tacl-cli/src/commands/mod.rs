@@ -3,6 +3,7 @@
 pub mod bench;
 pub mod demo;
 pub mod descriptors;
+pub mod distill;
 pub mod eval;
 pub mod experiment;
 pub mod export;

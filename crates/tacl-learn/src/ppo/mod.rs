@@ -605,38 +605,60 @@ impl Ppo {
     /// Loads weights from a safetensors file, naming the file and the
     /// mismatch when the network has another shape.
     pub fn load_weights(&mut self, path: &std::path::Path) -> Result<()> {
-        let bad = |reason: String| LearnError::Checkpoint {
-            path: path.display().to_string(),
-            reason,
-        };
-        let file = read_tensors(path).map_err(bad)?;
-        // Everything is checked before anything is copied: a file that is
-        // refused leaves the weights as they were.
-        let vars = self.vs.variables();
-        let mut names: Vec<&String> = vars.keys().collect();
-        names.sort();
-        for name in &names {
-            let want = vars[*name].size();
-            let t = file
-                .get(*name)
-                .ok_or_else(|| bad(format!("tensor `{name}` is missing")))?;
-            if t.size() != want {
-                return Err(bad(format!(
-                    "tensor `{name}` has shape {:?}, the configured network needs {want:?} \
-                     (a policy of another `[policy]` configuration?)",
-                    t.size()
-                )));
-            }
-            check_finite(name, t).map_err(bad)?;
-        }
-        tch::no_grad(|| {
-            for name in names {
-                let mut v = vars[name].shallow_clone();
-                v.copy_(&file[name]);
-            }
-        });
-        Ok(())
+        load_weights(&self.vs, path)
     }
+}
+
+/// Loads every variable of `vs` from the safetensors file `path` (extra
+/// tensors in the file are ignored), naming the file and the tensor that is
+/// missing, of another shape or not finite. Everything is checked before
+/// anything is copied: a file that is refused leaves the weights as they were.
+pub fn load_weights(vs: &nn::VarStore, path: &std::path::Path) -> Result<()> {
+    let bad = |reason: String| LearnError::Checkpoint {
+        path: path.display().to_string(),
+        reason,
+    };
+    let file = read_tensors(path).map_err(bad)?;
+    let vars = vs.variables();
+    let mut names: Vec<&String> = vars.keys().collect();
+    names.sort();
+    for name in &names {
+        let want = vars[*name].size();
+        let t = file
+            .get(*name)
+            .ok_or_else(|| bad(format!("tensor `{name}` is missing")))?;
+        if t.size() != want {
+            return Err(bad(format!(
+                "tensor `{name}` has shape {:?}, the configured network needs {want:?} \
+                 (a policy of another `[policy]` configuration?)",
+                t.size()
+            )));
+        }
+        check_finite(name, t).map_err(bad)?;
+    }
+    tch::no_grad(|| {
+        for name in names {
+            let mut v = vars[name].shallow_clone();
+            v.copy_(&file[name]);
+        }
+    });
+    Ok(())
+}
+
+/// The tensors of the safetensors file `path`, each checked finite; errors
+/// name the file and the tensor.
+pub fn read_checked(path: &std::path::Path) -> Result<std::collections::HashMap<String, Tensor>> {
+    let bad = |reason: String| LearnError::Checkpoint {
+        path: path.display().to_string(),
+        reason,
+    };
+    let tensors = read_tensors(path).map_err(bad)?;
+    let mut names: Vec<&String> = tensors.keys().collect();
+    names.sort();
+    for name in names {
+        check_finite(name, &tensors[name]).map_err(bad)?;
+    }
+    Ok(tensors)
 }
 
 /// The tensors of a safetensors file by name, with a reason in plain words

@@ -32,6 +32,13 @@ pub struct DepthRig {
     base_body: usize,
 }
 
+/// One noise generator per environment.
+fn noise_streams(n: usize, seed: u64) -> Vec<ChaCha8Rng> {
+    (0..n)
+        .map(|i| ChaCha8Rng::seed_from_u64(seed ^ (0x5EED_0000 + i as u64)))
+        .collect()
+}
+
 impl DepthRig {
     /// Cameras of `cfg` on every environment of `env`, rendered over
     /// `threads` threads, pitches and noise drawn from `seed`.
@@ -57,9 +64,7 @@ impl DepthRig {
             history: vec![vec![0.0; slots * len]; n],
             seen: vec![0.0; n * len],
             fresh: vec![true; n],
-            noise: (0..n)
-                .map(|i| ChaCha8Rng::seed_from_u64(seed ^ (0x5EED_0000 + i as u64)))
-                .collect(),
+            noise: noise_streams(n, seed),
             steps: 0,
             pool: worker_pool(threads)?,
             base_body,
@@ -87,6 +92,14 @@ impl DepthRig {
     pub fn restart(&mut self) {
         self.steps = 0;
         self.fresh.iter_mut().for_each(|f| *f = true);
+    }
+
+    /// [`Self::restart`] with the frames' noise drawn afresh from `seed`
+    /// (the pitches stay): a run that restarts at its checkpoints draws the
+    /// same noise after a resume.
+    pub fn restart_seeded(&mut self, seed: u64) {
+        self.restart();
+        self.noise = noise_streams(self.noise.len(), seed);
     }
 
     /// Call after every `env.step` (and once after a reset or restart, with

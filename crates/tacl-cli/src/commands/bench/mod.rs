@@ -9,6 +9,7 @@ use tacl_terrain::{HeightMap, TerrainLayers, TraversabilityConfig};
 
 mod curriculum;
 mod depth;
+mod distill;
 mod ppo;
 mod sim;
 mod train;
@@ -39,6 +40,10 @@ enum BenchKind {
     /// The student's depth camera: rays/s and frames/s of walking robots'
     /// cameras on map-a (seed 1), rays against the height map and the legs.
     Depth(depth::DepthArgs),
+    /// The depth student's DAgger loop (`tacl distill`) end to end, by phase:
+    /// environment steps per second with cameras, encoder, teacher labels
+    /// and the update.
+    Distill(distill::DistillArgs),
 }
 
 /// Runs `tacl bench`.
@@ -49,6 +54,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         BenchKind::Curriculum(a) => curriculum::run(a),
         BenchKind::Train(a) => train::run(a),
         BenchKind::Depth(a) => depth::run(a),
+        BenchKind::Distill(a) => distill::run(a),
     }
 }
 
