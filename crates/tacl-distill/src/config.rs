@@ -115,6 +115,12 @@ pub struct LearnConfig {
     /// elsewhere (the paper's gate; the reference's code tests the signed
     /// true error instead). Reference 0.6 rad. Range [0, 10].
     pub yaw_tolerance_rad: f64,
+    /// Wrap the yaw errors the student learns and the actor sees to
+    /// [-pi, pi) (a teacher trained with `env.goals.wrap_yaw = false`, the
+    /// reference's quirk, reads errors up to 2 pi that a head of reach
+    /// `student.yaw_scale` cannot predict). The teacher's labels keep its
+    /// own observation. false: the reference's unwrapped targets.
+    pub wrap_yaw: bool,
 }
 
 impl Default for LearnConfig {
@@ -123,6 +129,7 @@ impl Default for LearnConfig {
             learning_rate: 1e-3,
             max_grad_norm: 1.0,
             yaw_tolerance_rad: 0.6,
+            wrap_yaw: true,
         }
     }
 }

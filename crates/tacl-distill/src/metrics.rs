@@ -22,6 +22,9 @@ pub struct DistillRecord {
     /// Fraction of the actor's steps that saw the predicted yaw (within
     /// `learn.yaw_tolerance_rad` of the truth) rather than the true one.
     pub yaw_predicted_share: f64,
+    /// Fraction of the yaw targets beyond the head's reach
+    /// (`student.yaw_scale`).
+    pub yaw_target_out_of_reach: f64,
     /// Speed.
     pub perf: DistillPerf,
 }

@@ -74,7 +74,7 @@ impl TrialPolicy for StudentPolicy<'_> {
             let (latent, yaw) = self.held.as_ref().expect("set above");
             let n = obs.size()[0];
             let all = Tensor::ones([n], (Kind::Bool, dev));
-            let o = s.actor_obs(&obs, yaw, &all);
+            let o = s.actor_obs(&obs, yaw, yaw, &all);
             (to_vec(&s.action(&o, latent)), state)
         });
         let (actions, state) = actions;

@@ -69,6 +69,7 @@ struct Rollout {
     yaw_pred: Vec<Tensor>,
     yaw_true: Vec<Tensor>,
     predicted_rows: f64,
+    out_of_reach: f64,
     segments: (usize, usize),
     render_s: f64,
 }
@@ -117,6 +118,8 @@ impl Loop<'_> {
         let [w, h] = self.cfg.camera.output_px;
         let n_obs = s.actor.layout.num_obs();
         let tol = self.cfg.learn.yaw_tolerance_rad;
+        let wrap = self.cfg.learn.wrap_yaw;
+        let reach = self.cfg.student.yaw_scale;
         let dt_s = self.env.config().policy_dt_s();
         let mut r = Rollout {
             student_actions: Vec::with_capacity(steps),
@@ -124,6 +127,7 @@ impl Loop<'_> {
             yaw_pred: Vec::new(),
             yaw_true: Vec::new(),
             predicted_rows: 0.0,
+            out_of_reach: 0.0,
             segments: (0, 0),
             render_s: 0.0,
         };
@@ -134,12 +138,20 @@ impl Loop<'_> {
                 let (out, next) = s.encode(&depth, &obs, &self.state);
                 self.state = next;
                 r.yaw_pred.push(out.yaw.shallow_clone());
-                r.yaw_true.push(s.true_yaw(&obs));
+                let target = s.true_yaw(&obs, wrap);
+                r.out_of_reach += target
+                    .abs()
+                    .gt(reach)
+                    .to_kind(Kind::Float)
+                    .mean(Kind::Float)
+                    .double_value(&[]);
+                r.yaw_true.push(target);
                 self.held = Some((out.latent, out.yaw));
             }
             let (latent, yaw) = self.held.as_ref().expect("set above");
             let yaw = yaw.detach();
-            let close = (yaw.narrow(1, 0, 1) - s.true_yaw(&obs).narrow(1, 0, 1))
+            let truth = s.true_yaw(&obs, wrap);
+            let close = (yaw.narrow(1, 0, 1) - truth.narrow(1, 0, 1))
                 .abs()
                 .squeeze_dim(1)
                 .lt(tol);
@@ -147,7 +159,7 @@ impl Loop<'_> {
                 .to_kind(Kind::Float)
                 .mean(Kind::Float)
                 .double_value(&[]);
-            let action = s.action(&s.actor_obs(&obs, &yaw, &close), latent);
+            let action = s.action(&s.actor_obs(&obs, &yaw, &truth, &close), latent);
             r.teacher_actions.push(teacher_action(self.teacher, &obs));
             let act = to_vec(&action);
             r.student_actions.push(action);
@@ -171,6 +183,7 @@ impl Loop<'_> {
             r.render_s += t.elapsed().as_secs_f64();
         }
         r.predicted_rows /= steps as f64;
+        r.out_of_reach /= r.yaw_true.len().max(1) as f64;
         Ok(r)
     }
 }
@@ -305,6 +318,7 @@ pub fn distill(
             segment_success: (ro.segments.1 > 0)
                 .then(|| ro.segments.0 as f64 / ro.segments.1 as f64),
             yaw_predicted_share: ro.predicted_rows,
+            yaw_target_out_of_reach: ro.out_of_reach,
             perf: DistillPerf {
                 steps_per_s: steps as f64 / iter_s,
                 collect_s,

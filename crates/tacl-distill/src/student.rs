@@ -98,14 +98,19 @@ impl Student {
     }
 
     /// What the student's actor sees: `obs` with the yaw errors replaced by
-    /// `yaw` (`[N, 2]`) in the rows where `use_pred` (`[N]`, bool) holds,
-    /// and the estimator's privileged explicit state where the teacher
-    /// deploys one.
-    pub fn actor_obs(&self, obs: &Tensor, yaw: &Tensor, use_pred: &Tensor) -> Tensor {
+    /// `yaw` (`[N, 2]`, the prediction) in the rows where `use_pred` (`[N]`,
+    /// bool) holds and by `fallback` (`[N, 2]`) elsewhere, and the
+    /// estimator's privileged explicit state where the teacher deploys one.
+    pub fn actor_obs(
+        &self,
+        obs: &Tensor,
+        yaw: &Tensor,
+        fallback: &Tensor,
+        use_pred: &Tensor,
+    ) -> Tensor {
         let [a, b] = self.yaw_cols;
         let n_obs = obs.size()[1];
-        let true_yaw = obs.narrow(1, a, b - a);
-        let mixed = yaw.where_self(&use_pred.view([-1, 1]), &true_yaw);
+        let mixed = yaw.where_self(&use_pred.view([-1, 1]), fallback);
         let o = Tensor::cat(
             &[obs.narrow(1, 0, a), mixed, obs.narrow(1, b, n_obs - b)],
             1,
@@ -121,10 +126,17 @@ impl Student {
         self.actor.actor_mean_with(actor_obs, Some(latent), true)
     }
 
-    /// The true yaw errors of `obs`, `[N, 2]`.
-    pub fn true_yaw(&self, obs: &Tensor) -> Tensor {
+    /// The true yaw errors of `obs`, `[N, 2]`, wrapped to [-pi, pi) when
+    /// `wrap` (the teacher's observation may not wrap them).
+    pub fn true_yaw(&self, obs: &Tensor, wrap: bool) -> Tensor {
         let [a, b] = self.yaw_cols;
-        obs.narrow(1, a, b - a)
+        let y = obs.narrow(1, a, b - a);
+        if wrap {
+            let pi = std::f64::consts::PI;
+            (y + pi).remainder(2.0 * pi) - pi
+        } else {
+            y
+        }
     }
 }
 
