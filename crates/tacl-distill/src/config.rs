@@ -13,7 +13,7 @@ use tacl_train::Method;
 use tacl_train::error::{Result, TrainError};
 
 /// Everything `tacl distill` reads.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct DistillConfig {
     /// Seed of every draw (environments, tasks, camera pitches). Default 1.
@@ -30,6 +30,20 @@ pub struct DistillConfig {
     pub camera: DepthCameraConfig,
     /// The student's encoder sizes (the reference's by default).
     pub student: StudentConfig,
+}
+
+impl Default for DistillConfig {
+    fn default() -> Self {
+        Self {
+            seed: 1,
+            teacher: TeacherRef::default(),
+            runner: DistillRunner::default(),
+            learn: LearnConfig::default(),
+            tasks: DistillTasks::default(),
+            camera: DepthCameraConfig::default(),
+            student: StudentConfig::default(),
+        }
+    }
 }
 
 /// The teacher run and checkpoint.

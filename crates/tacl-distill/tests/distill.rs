@@ -277,3 +277,26 @@ fn bad_starts_are_refused_and_leave_nothing() {
     let e = DistillConfig::load(&p).unwrap_err().to_string();
     assert!(e.contains("bad.toml") && e.contains("num_env"), "{e}");
 }
+
+#[test]
+fn defaults_are_the_documented_ones() {
+    let d = DistillConfig::default();
+    assert_eq!(d.seed, 1);
+    assert_eq!(d.runner.steps_per_env, 120);
+    assert_eq!(d.learn.learning_rate, 1e-3);
+    assert!(d.tasks.frozen && d.tasks.source.is_none() && d.learn.wrap_yaw);
+    // An empty file is the defaults.
+    let tmp = tempfile::tempdir().unwrap();
+    let p = tmp.path().join("empty.toml");
+    std::fs::write(&p, "").unwrap();
+    assert_eq!(DistillConfig::load(&p).unwrap(), d);
+    // The shipped profile differs from the defaults only where it says so.
+    let shipped = DistillConfig::load(Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../configs/distill-cpu.toml"
+    )))
+    .unwrap();
+    assert_eq!(shipped.runner.num_envs, 64);
+    assert_eq!(shipped.student, d.student);
+    assert_eq!(shipped.camera, d.camera);
+}
