@@ -40,6 +40,17 @@ impl<'a> StudentPolicy<'a> {
     }
 }
 
+impl StudentPolicy<'_> {
+    /// The frame environment `i`'s student sees now (normalised depth,
+    /// row-major, the camera's output size); `None` before the start.
+    pub fn frame(&self, i: usize) -> Option<&[f32]> {
+        let len = self.camera.output_px[0] * self.camera.output_px[1];
+        self.rig
+            .as_ref()
+            .and_then(|r| r.frames().get(i * len..(i + 1) * len))
+    }
+}
+
 fn sim_error(e: impl std::fmt::Display) -> tacl_eval::EvalError {
     tacl_eval::EvalError::config("student", e)
 }

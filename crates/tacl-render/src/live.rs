@@ -99,7 +99,7 @@ pub fn view(replay: &Replay, v: &LiveView, mut each: impl FnMut(&Viewed)) -> Res
         let mut clock = Instant::now();
         let mut drawn = clock;
         let mut closed = false;
-        let e = replay.episode(k, |env, _, ends, _| {
+        let e = replay.episode(k, |env, _, ends, _, _| {
             if closed || !viewer.running() {
                 closed = true;
                 return Ok(());

@@ -73,3 +73,39 @@ mod tests {
         assert_eq!(px(2, 2), 30, "the band is darkened");
     }
 }
+
+/// Draws a depth frame (`w x h` values normalised to [-0.5, 0.5], row 0 at
+/// the top) into the bottom-right corner of an RGB frame of `width x
+/// height`, grey from white (near) to black (the far plane), scaled by a
+/// whole factor to about a quarter of the frame's width, with a white
+/// border.
+pub fn draw_depth_inset(
+    rgb: &mut [u8],
+    width: usize,
+    height: usize,
+    depth: &[f32],
+    w: usize,
+    h: usize,
+) {
+    if w == 0 || h == 0 || depth.len() < w * h {
+        return;
+    }
+    let k = (width / 4 / w).max(1);
+    let (iw, ih) = (w * k, h * k);
+    if iw + 4 > width || ih + 4 > height {
+        return;
+    }
+    let (x0, y0) = (width - iw - 2, height - ih - 2);
+    for y in y0 - 1..=y0 + ih {
+        for x in x0 - 1..=x0 + iw {
+            let inside = (x0..x0 + iw).contains(&x) && (y0..y0 + ih).contains(&y);
+            let v = if inside {
+                let d = depth[((y - y0) / k) * w + (x - x0) / k];
+                (255.0 * (0.5 - d).clamp(0.0, 1.0)) as u8
+            } else {
+                255
+            };
+            rgb[(y * width + x) * 3..(y * width + x) * 3 + 3].fill(v);
+        }
+    }
+}

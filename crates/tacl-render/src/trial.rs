@@ -3,15 +3,21 @@
 //! the trial's waypoints and segments as markers coloured by how each
 //! segment ended, a text overlay (run, iteration, trial, time, commanded
 //! speed, outcome), and optionally a PNG still of one frame. [`Replay`] also
-//! replays trials without drawing them, to pick which one to show.
+//! replays trials without drawing them, to pick which one to show. A
+//! distillation's run folder (`tacl distill`) replays its depth student on
+//! the teacher's map, the frame the student sees drawn in a corner.
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
 
 use mujoco_rs::prelude::MjData;
+use tacl_distill::policy::StudentPolicy;
+use tacl_distill::student::Student;
 use tacl_eval::protocol::Trial;
+use tacl_eval::rollout::{TeacherPolicy, TrialPolicy};
 use tacl_eval::{EvalOptions, Protocol, ProtocolConfig};
+use tacl_sim::camera::DepthCameraConfig;
 use tacl_sim::{EpisodeInfo, SegmentEnd, TaskSource, Trajectory, VecEnv};
 use tacl_terrain::HeightMap;
 use tacl_train::export::LoadedRun;
@@ -203,11 +209,19 @@ fn check_output(a: &TrialVideo) -> Result<()> {
     crate::video::check_size(a.width, a.height)
 }
 
+/// A distillation's student and its camera.
+struct StudentParts {
+    student: Student,
+    camera: DepthCameraConfig,
+    iteration: u64,
+}
+
 /// A run's checkpoint and a set of trials to replay one at a time, each on
 /// one environment with the deterministic policy: the same trial and seed
 /// replay the same episode, drawn or not.
 pub struct Replay {
     run: LoadedRun,
+    student: Option<StudentParts>,
     run_dir: PathBuf,
     map: Arc<HeightMap>,
     trials: Vec<Trial>,
@@ -228,7 +242,17 @@ impl Replay {
         trajectory: Option<&Path>,
         seed: u64,
     ) -> Result<Self> {
-        let run = tacl_train::export::load_run(run_dir, checkpoint)?;
+        let (run, student) = if tacl_distill::run_dir::is_distill_run(run_dir) {
+            let s = tacl_distill::eval::load_student(run_dir, checkpoint)?;
+            let parts = StudentParts {
+                student: s.student,
+                camera: s.config.camera,
+                iteration: s.state.iteration,
+            };
+            (s.teacher, Some(parts))
+        } else {
+            (tacl_train::export::load_run(run_dir, checkpoint)?, None)
+        };
         let terrain = tacl_train::terrain::load_terrain(&run.config)?;
         let (map, trials, what) = match trajectory {
             None => {
@@ -264,6 +288,7 @@ impl Replay {
         };
         Ok(Self {
             run,
+            student,
             run_dir: run_dir.to_path_buf(),
             map,
             trials,
@@ -277,9 +302,11 @@ impl Replay {
         &self.trials
     }
 
-    /// The checkpoint's iteration.
+    /// The checkpoint's iteration (the student's, for a distillation).
     pub fn iteration(&self) -> u64 {
-        self.run.iteration
+        self.student
+            .as_ref()
+            .map_or(self.run.iteration, |s| s.iteration)
     }
 
     /// The map the trials run on.
@@ -314,11 +341,18 @@ impl Replay {
     }
 
     /// Runs trial `k` to its end, calling `each` before every step and once
-    /// more at the end (with the episode's outcome).
+    /// more at the end (with the episode's outcome, and the depth frame a
+    /// student sees).
     pub(crate) fn episode(
         &self,
         k: usize,
-        mut each: impl FnMut(&VecEnv, u64, &[Option<SegmentEnd>], Option<&EpisodeInfo>) -> Result<()>,
+        mut each: impl FnMut(
+            &VecEnv,
+            u64,
+            &[Option<SegmentEnd>],
+            Option<&EpisodeInfo>,
+            Option<&[f32]>,
+        ) -> Result<()>,
     ) -> Result<EpisodeInfo> {
         let trial = self.trial(k)?;
         let mut cfg = self.run.config.effective_env();
@@ -327,16 +361,36 @@ impl Replay {
         let mut env = VecEnv::new(cfg, &robot, self.map.clone(), 1, 1, self.seed)?;
         let mut source = OneTrial(trial.waypoints_m.clone());
         env.reset(&mut source)?;
+        let mut teacher = TeacherPolicy(&self.run.ppo);
+        let mut student = self
+            .student
+            .as_ref()
+            .map(|s| StudentPolicy::new(&s.student, s.camera.clone(), 1, self.seed));
+        let policy: &mut dyn TrialPolicy = match student.as_mut() {
+            Some(s) => s,
+            None => &mut teacher,
+        };
+        policy.start(&env)?;
         let mut ends: Vec<Option<SegmentEnd>> = vec![None; trial.waypoints_m.len() - 1];
         let mut step = 0u64;
         loop {
+            let policy: &mut dyn TrialPolicy = match student.as_mut() {
+                Some(s) => s,
+                None => &mut teacher,
+            };
+            let actions = policy.act(&env)?;
+            let depth = student.as_ref().and_then(|s| s.frame(0));
             if let Some(e) = env.finished_episodes().first().cloned() {
-                each(&env, step, &ends, Some(&e))?;
+                each(&env, step, &ends, Some(&e), depth)?;
                 return Ok(e);
             }
-            each(&env, step, &ends, None)?;
-            let actions = self.run.ppo.act_deterministic(env.observations());
+            each(&env, step, &ends, None, depth)?;
             env.step(&actions, &mut source)?;
+            let policy: &mut dyn TrialPolicy = match student.as_mut() {
+                Some(s) => s,
+                None => &mut teacher,
+            };
+            policy.stepped(&env)?;
             step += 1;
             for s in env.segment_outcomes() {
                 if let Some(e) = ends.get_mut(s.segment as usize) {
@@ -348,7 +402,7 @@ impl Replay {
 
     /// How trial `k` ends when replayed (not drawn).
     pub fn outcome(&self, k: usize) -> Result<EpisodeInfo> {
-        self.episode(k, |_, _, _, _| Ok(()))
+        self.episode(k, |_, _, _, _, _| Ok(()))
     }
 
     /// Renders trial `k` with the output settings of `a` (its `run`,
@@ -385,8 +439,8 @@ impl Replay {
         let mut last_step = 0u64;
         let mut still: Option<Vec<u8>> = None;
         let run_name = self.run_dir.display().to_string();
-        let iteration = self.run.iteration;
-        let e = self.episode(k, |env, step, ends, outcome| {
+        let iteration = self.iteration();
+        let e = self.episode(k, |env, step, ends, outcome, depth| {
             bar.set_position(step);
             last_step = step;
             // The environment restarts as its episode ends: the outcome's
@@ -426,6 +480,10 @@ impl Replay {
             ];
             let px = (a.height as f32 / 28.0).clamp(8.0, 22.0);
             crate::overlay::draw_lines(&mut frame, a.width, &lines, px);
+            if let (Some(d), Some(s)) = (depth, &self.student) {
+                let [w, h] = s.camera.output_px;
+                crate::overlay::draw_depth_inset(&mut frame, a.width, a.height, d, w, h);
+            }
             video.write_frame(&frame)?;
             if let Some((_, t_s)) = &a.still
                 && (still.is_none() || step as f64 * dt_s <= *t_s)

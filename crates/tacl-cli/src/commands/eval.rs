@@ -37,6 +37,11 @@ pub struct EvalArgs {
     /// (`trial-<k>.mp4`, 480 x 360; see `tacl render`).
     #[arg(long)]
     pub video: Option<PathBuf>,
+    /// For a distillation: also evaluate its teacher (the run's copy) with
+    /// the same protocol, trials and seed, and print the two side by side
+    /// (`--json` then writes `{"student": ..., "teacher": ...}`).
+    #[arg(long)]
+    pub with_teacher: bool,
     /// How many trials `--video` renders. Range [1, 100].
     #[arg(long, default_value_t = 3, requires = "video")]
     pub videos: usize,
@@ -75,9 +80,8 @@ pub fn run(a: &EvalArgs) -> Result<()> {
     };
     let student = tacl_distill::run_dir::is_distill_run(&a.run);
     anyhow::ensure!(
-        !(student && a.video.is_some()),
-        "--video renders a teacher's trials; {} is a distillation (its teacher is in {}/teacher)",
-        a.run.display(),
+        student || !a.with_teacher,
+        "--with-teacher needs a distillation (tacl distill); {} is a training run",
         a.run.display()
     );
     let r = if student {
@@ -85,12 +89,73 @@ pub fn run(a: &EvalArgs) -> Result<()> {
     } else {
         tacl_eval::evaluate(&a.run, a.checkpoint, protocol, &opts)?
     };
+    if a.with_teacher {
+        let dir = a.run.join(tacl_distill::run_dir::TEACHER_DIR);
+        let t = tacl_eval::evaluate(&dir, None, protocol, &opts)?;
+        print_report(protocol, &a.run, &r);
+        print_report(protocol, &dir, &t);
+        let pct = |x: f64| 100.0 * x;
+        println!(
+            "student against teacher: success {:.1} % against {:.1} % ({:+.1} points), \
+             intervals {}",
+            pct(r.success.rate),
+            pct(t.success.rate),
+            pct(r.success.rate - t.success.rate),
+            if r.success.separated_from(&t.success) {
+                "disjoint"
+            } else {
+                "overlapping"
+            }
+        );
+        if let Some(p) = &a.json {
+            tacl_eval::write_json(p, &serde_json::json!({ "student": r, "teacher": t }))?;
+        }
+        return Ok(());
+    }
+    print_report(protocol, &a.run, &r);
+    if let Some(p) = &a.json {
+        tacl_eval::write_json(p, &r)?;
+    }
+    if let Some(dir) = &a.video {
+        // Each video replays its trial alone, on one environment: its outcome
+        // is printed, and can differ from the trial's within the evaluation
+        // (another environment's randomisation).
+        for k in 0..a.videos.min(r.success.trials as usize) {
+            let args = tacl_render::trial::TrialVideo {
+                run: a.run.clone(),
+                checkpoint: Some(r.iteration),
+                protocol,
+                trial: k,
+                trajectory: None,
+                protocol_config: pc.clone(),
+                seed: a.seed,
+                out: dir.join(format!("trial-{k}.mp4")),
+                width: 480,
+                height: 360,
+                fps: 25.0,
+                still: None,
+            };
+            let v = tacl_render::trial::render_trial(&args)?;
+            println!(
+                "  video {}: {} of {} goals{}",
+                args.out.display(),
+                v.goals.0,
+                v.goals.1,
+                if v.fell { ", fell" } else { "" }
+            );
+        }
+    }
+    Ok(())
+}
+
+/// Prints one report: the headline line, the groups, how segments ended.
+fn print_report(protocol: Protocol, run: &std::path::Path, r: &tacl_eval::EvalReport) {
     let pct = |x: f64| 100.0 * x;
     println!(
         "{} on {} (iteration {}, {} env steps): success {:.1} % [{:.1}, {:.1}] over {} trials, \
          waypoint completion {:.1} %, falls {:.1} %, {:.0} s",
         protocol,
-        a.run.display(),
+        run.display(),
         r.iteration,
         r.env_steps,
         pct(r.success.rate),
@@ -134,37 +199,4 @@ pub fn run(a: &EvalArgs) -> Result<()> {
     if let Some(e) = r.sampler_energy {
         println!("  sampler energy (last update) {e:.4}");
     }
-    if let Some(p) = &a.json {
-        tacl_eval::write_json(p, &r)?;
-    }
-    if let Some(dir) = &a.video {
-        // Each video replays its trial alone, on one environment: its outcome
-        // is printed, and can differ from the trial's within the evaluation
-        // (another environment's randomisation).
-        for k in 0..a.videos.min(r.success.trials as usize) {
-            let args = tacl_render::trial::TrialVideo {
-                run: a.run.clone(),
-                checkpoint: Some(r.iteration),
-                protocol,
-                trial: k,
-                trajectory: None,
-                protocol_config: pc.clone(),
-                seed: a.seed,
-                out: dir.join(format!("trial-{k}.mp4")),
-                width: 480,
-                height: 360,
-                fps: 25.0,
-                still: None,
-            };
-            let v = tacl_render::trial::render_trial(&args)?;
-            println!(
-                "  video {}: {} of {} goals{}",
-                args.out.display(),
-                v.goals.0,
-                v.goals.1,
-                if v.fell { ", fell" } else { "" }
-            );
-        }
-    }
-    Ok(())
 }
