@@ -57,23 +57,6 @@ pub fn draw_lines(rgb: &mut [u8], width: usize, lines: &[String], px: f32) {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn text_lights_pixels_in_its_band_only() {
-        let (w, h) = (200, 100);
-        let mut rgb = vec![90u8; w * h * 3];
-        draw_lines(&mut rgb, w, &["iteration 1500".into()], 14.0);
-        let px = |x: usize, y: usize| rgb[(y * w + x) * 3];
-        let bright = (0..20).flat_map(|y| (0..120).map(move |x| (x, y)));
-        assert!(bright.filter(|&(x, y)| px(x, y) > 200).count() > 30);
-        assert_eq!(px(150, 80), 90, "below the band the frame is untouched");
-        assert_eq!(px(2, 2), 30, "the band is darkened");
-    }
-}
-
 /// Draws a depth frame (`w x h` values normalised to [-0.5, 0.5], row 0 at
 /// the top) into the bottom-right corner of an RGB frame of `width x
 /// height`, grey from white (near) to black (the far plane), scaled by a
@@ -107,5 +90,38 @@ pub fn draw_depth_inset(
             };
             rgb[(y * width + x) * 3..(y * width + x) * 3 + 3].fill(v);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn text_lights_pixels_in_its_band_only() {
+        let (w, h) = (200, 100);
+        let mut rgb = vec![90u8; w * h * 3];
+        draw_lines(&mut rgb, w, &["iteration 1500".into()], 14.0);
+        let px = |x: usize, y: usize| rgb[(y * w + x) * 3];
+        let bright = (0..20).flat_map(|y| (0..120).map(move |x| (x, y)));
+        assert!(bright.filter(|&(x, y)| px(x, y) > 200).count() > 30);
+        assert_eq!(px(150, 80), 90, "below the band the frame is untouched");
+        assert_eq!(px(2, 2), 30, "the band is darkened");
+    }
+
+    #[test]
+    fn the_depth_inset_sits_bottom_right_near_white_far_black() {
+        let (w, h) = (400usize, 300usize);
+        let mut rgb = vec![100u8; w * h * 3];
+        // 4 x 2: the left half at the lens (-0.5), the right at the far plane.
+        let depth = [-0.5f32, -0.5, 0.5, 0.5, -0.5, -0.5, 0.5, 0.5];
+        super::draw_depth_inset(&mut rgb, w, h, &depth, 4, 2);
+        let px = |x: usize, y: usize| rgb[(y * w + x) * 3];
+        // Scale 400 / 4 / 4 = 25: 100 x 50 pixels ending 2 from the corner.
+        assert_eq!(px(w - 3 - 80, h - 3), 255, "near is white");
+        assert_eq!(px(w - 3, h - 3), 0, "far is black");
+        assert_eq!(px(10, 10), 100, "the rest untouched");
+        assert_eq!(px(w - 2 - 100 - 1, h - 3), 255, "border");
+        assert_eq!(px(w - 2 - 100 - 2, h - 3), 100);
     }
 }
