@@ -1,4 +1,5 @@
-//! `tacl plot`: learning curves of a run from its metrics.jsonl, as PNG.
+//! `tacl plot`: learning curves of a run from its metrics.jsonl, as PNG
+//! (a distillation's: its losses and the student's episodes).
 
 use std::path::PathBuf;
 
@@ -22,6 +23,9 @@ type Pick = fn(&MetricsRecord) -> Option<f64>;
 
 /// Runs `tacl plot`.
 pub fn run(a: &PlotArgs) -> Result<()> {
+    if tacl_distill::run_dir::is_distill_run(&a.run) {
+        return plot_distill(a);
+    }
     let path = a.run.join("metrics.jsonl");
     let text = std::fs::read_to_string(&path)
         .with_context(|| format!("{}: cannot read", path.display()))?;
@@ -119,5 +123,94 @@ pub fn run(a: &PlotArgs) -> Result<()> {
     for p in written {
         println!("{}", p.display());
     }
+    Ok(())
+}
+
+/// A distillation's curves: the DAgger losses and the student's episodes
+/// against environment steps.
+fn plot_distill(a: &PlotArgs) -> Result<()> {
+    use tacl_distill::metrics::DistillRecord;
+    let path = a.run.join("metrics.jsonl");
+    let text = std::fs::read_to_string(&path)
+        .with_context(|| format!("{}: cannot read", path.display()))?;
+    let recs: Vec<DistillRecord> = text
+        .lines()
+        .enumerate()
+        .map(|(i, l)| {
+            serde_json::from_str(l).with_context(|| {
+                format!(
+                    "{}: line {}: not a distillation line",
+                    path.display(),
+                    i + 1
+                )
+            })
+        })
+        .collect::<Result<_>>()?;
+    anyhow::ensure!(
+        !recs.is_empty(),
+        "{}: no iterations logged yet",
+        path.display()
+    );
+    let out = a.out.clone().unwrap_or_else(|| a.run.clone());
+    std::fs::create_dir_all(&out)?;
+    type P = fn(&DistillRecord) -> Option<f64>;
+    let series = |y: P, label: &str, scale: f64| Series {
+        label: label.into(),
+        points: recs
+            .iter()
+            .filter_map(|r| Some((r.env_steps as f64 / 1e6, y(r)? * scale)))
+            .collect(),
+    };
+    let x_label = "distillation environment steps (millions)";
+    let losses = out.join("distill-losses.png");
+    line_chart(
+        &LineChart {
+            title: format!("{}: DAgger losses (mean L2 error)", a.run.display()),
+            x_label: x_label.into(),
+            y_label: "error".into(),
+            y_range: None,
+            h_lines: vec![],
+            series: vec![
+                series(|r| Some(r.loss.action), "actions (student - teacher)", 1.0),
+                series(|r| Some(r.loss.yaw), "yaw errors, rad", 1.0),
+            ],
+        },
+        &losses,
+        1000,
+        480,
+    )?;
+    let episodes = out.join("distill-episodes.png");
+    line_chart(
+        &LineChart {
+            title: format!("{}: the student's episodes (it acts)", a.run.display()),
+            x_label: x_label.into(),
+            y_label: "% of the episode window".into(),
+            y_range: Some((0.0, 100.0)),
+            h_lines: vec![],
+            series: vec![
+                series(
+                    |r| r.episode.waypoint_completion,
+                    "waypoint completion",
+                    100.0,
+                ),
+                series(
+                    |r| r.episode.trajectory_success,
+                    "trajectory success",
+                    100.0,
+                ),
+                series(|r| r.episode.fall_rate, "episodes ended by a fall", 100.0),
+                series(
+                    |r| Some(r.yaw_predicted_share),
+                    "steps on the predicted yaw",
+                    100.0,
+                ),
+            ],
+        },
+        &episodes,
+        1000,
+        480,
+    )?;
+    println!("{}", losses.display());
+    println!("{}", episodes.display());
     Ok(())
 }
