@@ -209,7 +209,13 @@ fn a_student_distils_evaluates_beside_its_teacher_renders_and_exports() {
     ]));
     assert!(std::path::Path::new(&p("x/student.onnx")).is_file());
     assert!(std::path::Path::new(&p("x/student_encoder.onnx")).is_file());
-    let t = ok(&tacl(&["plot", "--run", &p("student"), "--out", &p("plots")]));
+    let t = ok(&tacl(&[
+        "plot",
+        "--run",
+        &p("student"),
+        "--out",
+        &p("plots"),
+    ]));
     assert!(t.contains("distill-losses.png"), "{t}");
     assert!(std::path::Path::new(&p("plots/distill-episodes.png")).is_file());
 }

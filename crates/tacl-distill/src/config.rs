@@ -93,6 +93,12 @@ pub struct DistillRunner {
     pub device: String,
     /// Show the progress bar (also off when stderr is not a terminal).
     pub progress: bool,
+    /// Flush denormal floats to zero (FTZ and DAZ on x86-64, as
+    /// `torch.set_flush_denormal(True)`), for the whole process from the
+    /// start of the run: the student's gradients reach the denormal range
+    /// within a few iterations and the update then runs about 2.5 times
+    /// slower (docs/BENCHMARKS.md). false: IEEE denormals.
+    pub flush_denormals: bool,
 }
 
 impl Default for DistillRunner {
@@ -110,6 +116,7 @@ impl Default for DistillRunner {
             episode_window: 200,
             device: "auto".into(),
             progress: true,
+            flush_denormals: true,
         }
     }
 }

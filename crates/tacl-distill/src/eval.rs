@@ -71,6 +71,9 @@ pub fn evaluate(
     opts: &EvalOptions,
 ) -> tacl_eval::Result<EvalReport> {
     check_options(opts)?;
+    // Before libtorch's workers start: they inherit it.
+    let cfg = DistillConfig::load(&run_dir.join(CONFIG_FILE))?;
+    let _denormals = tacl_learn::denormal::flush_denormals(cfg.runner.flush_denormals);
     tacl_learn::tch::set_num_threads(opts.num_threads as i32);
     let s = load_student(run_dir, iteration)?;
     let mut policy = StudentPolicy::new(

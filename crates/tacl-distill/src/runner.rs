@@ -201,6 +201,8 @@ pub fn distill(
     let mut guard = StartGuard::new(out, !opts.resume);
     let cfg = run_dir::prepare(cfg, out, opts.resume)?;
     let r = &cfg.runner;
+    // Before libtorch's workers and the simulator's pool start: they inherit it.
+    let _denormals = tacl_learn::denormal::flush_denormals(r.flush_denormals);
     let dev = tacl_train::config::device(&r.device)?;
     tch::set_num_threads(r.num_threads as i32);
     let mut teacher = load_teacher(out)?;

@@ -5,11 +5,13 @@
 //! * [`modules`]: the asymmetric actor-critic;
 //! * [`storage`]: rollout storage, time-out bootstrap and GAE;
 //! * [`ppo`]: the update;
-//! * [`student`]: the depth student's encoder and DAgger loss (stage 2).
+//! * [`student`]: the depth student's encoder and DAgger loss (stage 2);
+//! * [`denormal`]: flushing denormal floats to zero.
 
 #![warn(missing_docs)]
 
 pub mod bench;
+pub mod denormal;
 pub mod error;
 pub mod export;
 pub mod export_student;
