@@ -176,6 +176,16 @@ fn a_student_distils_evaluates_beside_its_teacher_renders_and_exports() {
         serde_json::from_str(&std::fs::read_to_string(p("side.json")).unwrap()).unwrap();
     assert_eq!(side["student"]["success"]["trials"], 3);
     assert_eq!(side["teacher"]["success"]["trials"], 3);
+    let e = refused(&tacl(&[
+        "eval",
+        "--run",
+        &p("student"),
+        "--protocol",
+        "random-feasible",
+        "--student-yaw",
+        "guessed",
+    ]));
+    assert!(e.contains("guessed") && e.contains("commanded"), "{e}");
     // --with-teacher on a training run is refused.
     let e = refused(&tacl(&[
         "eval",

@@ -142,6 +142,41 @@ pub struct LearnConfig {
     /// `student.yaw_scale` cannot predict). The teacher's labels keep its
     /// own observation. false: the reference's unwrapped targets.
     pub wrap_yaw: bool,
+    /// Where the actor's yaw errors (to the current and the next waypoint)
+    /// come from: `predicted`, the encoder's prediction from depth and
+    /// proprioception (the reference's; gated by `yaw_tolerance_rad` in
+    /// training, always at deployment), or `commanded`, the true errors,
+    /// as a waypoint follower computes them from the robot's localisation
+    /// (a depth image does not show where the next waypoint of a trajectory
+    /// is; the encoder still learns its yaw head). `tacl eval
+    /// --student-yaw` evaluates either way.
+    pub yaw_source: YawSource,
+}
+
+/// Where the student's actor reads its yaw errors.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum YawSource {
+    /// The encoder's prediction (the reference's).
+    #[default]
+    #[serde(rename = "predicted")]
+    Predicted,
+    /// The true errors, from the waypoints and the robot's pose.
+    #[serde(rename = "commanded")]
+    Commanded,
+}
+
+impl YawSource {
+    /// `predicted` or `commanded`.
+    pub fn parse(s: &str) -> Result<Self> {
+        match s {
+            "predicted" => Ok(Self::Predicted),
+            "commanded" => Ok(Self::Commanded),
+            _ => Err(TrainError::config(
+                "yaw_source",
+                format!("`{s}` is not one of predicted, commanded"),
+            )),
+        }
+    }
 }
 
 impl Default for LearnConfig {
@@ -151,6 +186,7 @@ impl Default for LearnConfig {
             max_grad_norm: 1.0,
             yaw_tolerance_rad: 0.6,
             wrap_yaw: true,
+            yaw_source: YawSource::Predicted,
         }
     }
 }

@@ -10,7 +10,7 @@ use tacl_learn::tch::Device;
 use tacl_train::checkpoint::Checkpoints;
 use tacl_train::error::TrainError;
 
-use crate::config::DistillConfig;
+use crate::config::{DistillConfig, YawSource};
 use crate::policy::StudentPolicy;
 use crate::run_dir::{CONFIG_FILE, load_teacher};
 use crate::runner::WEIGHTS_FILE;
@@ -63,12 +63,14 @@ pub fn load_student(run_dir: &Path, iteration: Option<u64>) -> tacl_train::Resul
 }
 
 /// Evaluates `protocol` with the student of the checkpoint `iteration` of
-/// the distillation in `run_dir`.
+/// the distillation in `run_dir`, its actor on the yaw errors of `yaw` (the
+/// run's `learn.yaw_source` when `None`).
 pub fn evaluate(
     run_dir: &Path,
     iteration: Option<u64>,
     protocol: Protocol,
     opts: &EvalOptions,
+    yaw: Option<YawSource>,
 ) -> tacl_eval::Result<EvalReport> {
     check_options(opts)?;
     // Before libtorch's workers start: they inherit it.
@@ -79,6 +81,8 @@ pub fn evaluate(
     let mut policy = StudentPolicy::new(
         &s.student,
         s.config.camera.clone(),
+        yaw.unwrap_or(s.config.learn.yaw_source),
+        s.config.learn.wrap_yaw,
         opts.num_threads,
         opts.seed,
     );

@@ -2,13 +2,15 @@
 //! environment, the GRU state kept per environment and reset where an
 //! episode ended, the encoder stepped when a frame arrives (its latent and
 //! yaw held in between, as the reference), the actor seeing the predicted
-//! yaw errors everywhere (no true yaw at deployment).
+//! yaw errors everywhere (`predicted`: no true yaw at deployment) or the
+//! true ones (`commanded`: a waypoint follower's heading).
 
 use tacl_eval::rollout::TrialPolicy;
 use tacl_learn::tch::{self, Kind, Tensor};
 use tacl_sim::VecEnv;
 use tacl_sim::camera::{DepthCameraConfig, DepthRig};
 
+use crate::config::YawSource;
 use crate::student::{Student, tensor, to_vec};
 
 /// The student acting alone.
@@ -21,14 +23,26 @@ pub struct StudentPolicy<'a> {
     state: Option<Tensor>,
     held: Option<(Tensor, Tensor)>,
     new_frame: bool,
+    yaw: YawSource,
+    wrap_yaw: bool,
 }
 
 impl<'a> StudentPolicy<'a> {
     /// `student` with cameras of `camera` (pitches drawn from `seed`),
-    /// rendering on `threads` threads.
-    pub fn new(student: &'a Student, camera: DepthCameraConfig, threads: usize, seed: u64) -> Self {
+    /// rendering on `threads` threads, its actor on the yaw errors of
+    /// `yaw` (the true ones wrapped to [-pi, pi) when `wrap_yaw`).
+    pub fn new(
+        student: &'a Student,
+        camera: DepthCameraConfig,
+        yaw: YawSource,
+        wrap_yaw: bool,
+        threads: usize,
+        seed: u64,
+    ) -> Self {
         Self {
             student,
+            yaw,
+            wrap_yaw,
             camera,
             threads,
             seed,
@@ -84,8 +98,10 @@ impl TrialPolicy for StudentPolicy<'_> {
             };
             let (latent, yaw) = self.held.as_ref().expect("set above");
             let n = obs.size()[0];
-            let all = Tensor::ones([n], (Kind::Bool, dev));
-            let o = s.actor_obs(&obs, yaw, yaw, &all);
+            let predicted = self.yaw == YawSource::Predicted;
+            let use_pred = Tensor::full([n], i64::from(predicted), (Kind::Bool, dev));
+            let truth = s.true_yaw(&obs, self.wrap_yaw);
+            let o = s.actor_obs(&obs, yaw, &truth, &use_pred);
             (to_vec(&s.action(&o, latent)), state)
         });
         let (actions, state) = actions;

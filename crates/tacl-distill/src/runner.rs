@@ -23,7 +23,7 @@ use tacl_train::run_dir::StartGuard;
 use tacl_train::seeds::{self, derive_seed};
 use tacl_train::terrain::load_terrain;
 
-use crate::config::DistillConfig;
+use crate::config::{DistillConfig, YawSource};
 use crate::metrics::{DistillLosses, DistillPerf, DistillRecord};
 use crate::run_dir::{self, load_teacher};
 use crate::student::{Student, teacher_action, tensor, to_vec};
@@ -151,10 +151,13 @@ impl Loop<'_> {
             let (latent, yaw) = self.held.as_ref().expect("set above");
             let yaw = yaw.detach();
             let truth = s.true_yaw(&obs, wrap);
-            let close = (yaw.narrow(1, 0, 1) - truth.narrow(1, 0, 1))
-                .abs()
-                .squeeze_dim(1)
-                .lt(tol);
+            let close = match self.cfg.learn.yaw_source {
+                YawSource::Predicted => (yaw.narrow(1, 0, 1) - truth.narrow(1, 0, 1))
+                    .abs()
+                    .squeeze_dim(1)
+                    .lt(tol),
+                YawSource::Commanded => Tensor::zeros([yaw.size()[0]], (Kind::Bool, dev)),
+            };
             r.predicted_rows += close
                 .to_kind(Kind::Float)
                 .mean(Kind::Float)

@@ -139,7 +139,7 @@ fn a_resumed_distillation_equals_the_uninterrupted_one_and_evaluates() {
         seed: 2,
         progress: false,
     };
-    let r = evaluate(&a, None, Protocol::RandomFeasible, &opts).unwrap();
+    let r = evaluate(&a, None, Protocol::RandomFeasible, &opts, None).unwrap();
     assert_eq!(r.success.trials, 6);
     assert_eq!(r.iteration, 4);
     assert_eq!(r.env_steps, 240);
@@ -147,8 +147,18 @@ fn a_resumed_distillation_equals_the_uninterrupted_one_and_evaluates() {
     assert!(r.evaluator_accuracy.is_none());
     assert!((0.0..=1.0).contains(&r.mean_completion));
     // The same seed gives the same evaluation.
-    let again = evaluate(&a, None, Protocol::RandomFeasible, &opts).unwrap();
+    let again = evaluate(&a, None, Protocol::RandomFeasible, &opts, None).unwrap();
     assert_eq!(r.mean_completion, again.mean_completion);
+    // The actor on the true yaw errors (a waypoint follower's heading).
+    let c = evaluate(
+        &a,
+        None,
+        Protocol::RandomFeasible,
+        &opts,
+        Some(tacl_distill::config::YawSource::Commanded),
+    )
+    .unwrap();
+    assert_eq!(c.success.trials, 6);
     // The run's copy of the teacher is a run folder of its own.
     let t = tacl_eval::evaluate(&a.join("teacher"), None, Protocol::RandomFeasible, &opts).unwrap();
     assert_eq!(t.success.trials, 6);

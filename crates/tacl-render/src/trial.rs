@@ -213,6 +213,7 @@ fn check_output(a: &TrialVideo) -> Result<()> {
 struct StudentParts {
     student: Student,
     camera: DepthCameraConfig,
+    learn: tacl_distill::config::LearnConfig,
     iteration: u64,
 }
 
@@ -247,6 +248,7 @@ impl Replay {
             let parts = StudentParts {
                 student: s.student,
                 camera: s.config.camera,
+                learn: s.config.learn,
                 iteration: s.state.iteration,
             };
             (s.teacher, Some(parts))
@@ -362,10 +364,16 @@ impl Replay {
         let mut source = OneTrial(trial.waypoints_m.clone());
         env.reset(&mut source)?;
         let mut teacher = TeacherPolicy(&self.run.ppo);
-        let mut student = self
-            .student
-            .as_ref()
-            .map(|s| StudentPolicy::new(&s.student, s.camera.clone(), 1, self.seed));
+        let mut student = self.student.as_ref().map(|s| {
+            StudentPolicy::new(
+                &s.student,
+                s.camera.clone(),
+                s.learn.yaw_source,
+                s.learn.wrap_yaw,
+                1,
+                self.seed,
+            )
+        });
         let policy: &mut dyn TrialPolicy = match student.as_mut() {
             Some(s) => s,
             None => &mut teacher,

@@ -42,6 +42,11 @@ pub struct EvalArgs {
     /// (`--json` then writes `{"student": ..., "teacher": ...}`).
     #[arg(long)]
     pub with_teacher: bool,
+    /// For a distillation: the yaw errors its actor reads, `predicted` (the
+    /// encoder's) or `commanded` (the true ones); default the run's
+    /// `learn.yaw_source`.
+    #[arg(long)]
+    pub student_yaw: Option<String>,
     /// How many trials `--video` renders. Range [1, 100].
     #[arg(long, default_value_t = 3, requires = "video")]
     pub videos: usize,
@@ -84,8 +89,18 @@ pub fn run(a: &EvalArgs) -> Result<()> {
         "--with-teacher needs a distillation (tacl distill); {} is a training run",
         a.run.display()
     );
+    let yaw = a
+        .student_yaw
+        .as_deref()
+        .map(tacl_distill::config::YawSource::parse)
+        .transpose()?;
+    anyhow::ensure!(
+        student || yaw.is_none(),
+        "--student-yaw needs a distillation (tacl distill); {} is a training run",
+        a.run.display()
+    );
     let r = if student {
-        tacl_distill::eval::evaluate(&a.run, a.checkpoint, protocol, &opts)?
+        tacl_distill::eval::evaluate(&a.run, a.checkpoint, protocol, &opts, yaw)?
     } else {
         tacl_eval::evaluate(&a.run, a.checkpoint, protocol, &opts)?
     };
