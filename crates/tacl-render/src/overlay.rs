@@ -60,7 +60,7 @@ pub fn draw_lines(rgb: &mut [u8], width: usize, lines: &[String], px: f32) {
 /// Draws a depth frame (`w x h` values normalised to [-0.5, 0.5], row 0 at
 /// the top) into the bottom-right corner of an RGB frame of `width x
 /// height`, grey from white (near) to black (the far plane), scaled by a
-/// whole factor to about a quarter of the frame's width, with a white
+/// whole factor to about a quarter of the frame's width (the nearest), with a white
 /// border.
 pub fn draw_depth_inset(
     rgb: &mut [u8],
@@ -73,7 +73,7 @@ pub fn draw_depth_inset(
     if w == 0 || h == 0 || depth.len() < w * h {
         return;
     }
-    let k = (width / 4 / w).max(1);
+    let k = ((width / 4) as f64 / w as f64).round().max(1.0) as usize;
     let (iw, ih) = (w * k, h * k);
     if iw + 4 > width || ih + 4 > height {
         return;

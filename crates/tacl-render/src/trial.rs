@@ -299,6 +299,14 @@ impl Replay {
         })
     }
 
+    /// A distillation's student reads the yaw errors of `yaw` (its run's
+    /// `learn.yaw_source` until this is called); no effect on a teacher.
+    pub fn set_student_yaw(&mut self, yaw: tacl_distill::config::YawSource) {
+        if let Some(s) = &mut self.student {
+            s.learn.yaw_source = yaw;
+        }
+    }
+
     /// The trials, as `tacl eval` numbers them.
     pub fn trials(&self) -> &[Trial] {
         &self.trials

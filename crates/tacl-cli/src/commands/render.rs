@@ -35,19 +35,32 @@ pub struct ReplayArgs {
     /// Seed of the trials and the environment (as `tacl eval --seed`).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// For a distillation: the yaw errors its student reads, `predicted` or
+    /// `commanded` (as `tacl eval --student-yaw`); default the run's.
+    #[arg(long)]
+    pub student_yaw: Option<String>,
 }
 
 impl ReplayArgs {
     /// The trials these arguments name.
     pub fn open(&self) -> Result<Replay> {
-        Ok(Replay::open(
+        let yaw = self
+            .student_yaw
+            .as_deref()
+            .map(tacl_distill::config::YawSource::parse)
+            .transpose()?;
+        let mut r = Replay::open(
             &self.run,
             self.checkpoint,
             Protocol::parse(&self.protocol)?,
             &super::eval::load_protocol_config(self.protocol_config.as_deref())?,
             self.trajectory.as_deref(),
             self.seed,
-        )?)
+        )?;
+        if let Some(y) = yaw {
+            r.set_student_yaw(y);
+        }
+        Ok(r)
     }
 }
 
