@@ -10,10 +10,10 @@ use tacl_learn::tch::Device;
 use tacl_train::checkpoint::Checkpoints;
 use tacl_train::error::TrainError;
 
+use crate::checkpoint::WEIGHTS_FILE;
 use crate::config::{DistillConfig, YawSource};
 use crate::policy::StudentPolicy;
 use crate::run_dir::{CONFIG_FILE, load_teacher};
-use crate::runner::WEIGHTS_FILE;
 use crate::student::Student;
 
 /// A distillation's student at one checkpoint, on the CPU.

@@ -6,7 +6,7 @@
 //! * [`run_dir`]: the run folder and its copy of the teacher;
 //! * [`student`]: the encoder and the actor copied from the teacher;
 //! * [`tasks`]: the task source (the teacher's, frozen, by default);
-//! * [`runner`]: the DAgger loop with checkpoints and resume;
+//! * [`runner`]: the DAgger loop; [`checkpoint`]: its checkpoints and resume;
 //! * [`metrics`]: what each iteration logs;
 //! * [`policy`]: the deployed student for the evaluation protocols;
 //! * [`eval`]: `tacl eval` on a distillation run;
@@ -14,11 +14,13 @@
 
 #![warn(missing_docs)]
 
+pub mod checkpoint;
 pub mod config;
 pub mod eval;
 pub mod export;
 pub mod metrics;
 pub mod policy;
+mod progress;
 pub mod run_dir;
 pub mod runner;
 pub mod student;

@@ -23,18 +23,16 @@ use tacl_train::run_dir::StartGuard;
 use tacl_train::seeds::{self, derive_seed};
 use tacl_train::terrain::load_terrain;
 
+use crate::checkpoint::{OPTIMIZER_FILE, WEIGHTS_FILE, resume, save_optimizer};
 use crate::config::{DistillConfig, YawSource};
 use crate::metrics::{DistillLosses, DistillPerf, DistillRecord};
+use crate::progress::{progress_bar, report};
 use crate::run_dir::{self, load_teacher};
 use crate::student::{Student, teacher_action, tensor, to_vec};
 use crate::tasks::distill_tasks;
 
 /// Seed purpose of the cameras' pitches and noise.
 const CAMERA: u64 = 11;
-/// The student's weights in a checkpoint.
-pub const WEIGHTS_FILE: &str = "student.safetensors";
-/// The optimiser's state in a checkpoint.
-pub const OPTIMIZER_FILE: &str = "optimizer.safetensors";
 
 /// Options of one call.
 #[derive(Clone, Debug, Default)]
@@ -263,7 +261,7 @@ pub fn distill(
             &student,
             &mut opt,
             &mut skipped,
-            &mut lp,
+            lp.tasks.as_mut(),
         )?
     {
         state = s;
@@ -381,110 +379,4 @@ fn update(opt: &mut Adam, ro: &Rollout, max_grad_norm: f64) -> (f64, f64, f64) {
         opt.step();
     }
     (action_loss.double_value(&[]), yaw_loss.double_value(&[]), g)
-}
-
-fn save_optimizer(opt: &Adam, skipped: u64, path: &Path) -> Result<()> {
-    let mut t = opt.state("student");
-    t.push((
-        "skipped_updates".into(),
-        Tensor::from_slice(&[skipped as i64]),
-    ));
-    Tensor::write_safetensors(&t, path).map_err(|e| TrainError::io(path, e))
-}
-
-/// Loads the newest resume point that loads; `None` when there is none.
-fn resume(
-    ckpts: &Checkpoints,
-    save_interval: u64,
-    student: &Student,
-    opt: &mut Adam,
-    skipped: &mut u64,
-    lp: &mut Loop,
-) -> Result<Option<RunnerState>> {
-    let mut bad = Vec::new();
-    for (_, dir) in ckpts.resume_points(save_interval) {
-        let loaded = Checkpoints::read_state(&dir).and_then(|state| {
-            tacl_learn::load_weights(&student.vs, &dir.join(WEIGHTS_FILE))?;
-            let p = dir.join(OPTIMIZER_FILE);
-            let t = tacl_learn::read_checked(&p)?;
-            opt.load_state("student", &t)
-                .map_err(|reason| TrainError::Checkpoint {
-                    path: p.clone(),
-                    reason,
-                })?;
-            *skipped = t
-                .get("skipped_updates")
-                .map_or(0, |x| x.int64_value(&[0]) as u64);
-            lp.tasks.load(&dir.join("tasks"))?;
-            Ok(state)
-        });
-        match loaded {
-            Ok(state) => {
-                eprintln!(
-                    "resuming {} from {} ({} iterations, {} env steps)",
-                    ckpts.dir().display(),
-                    dir.display(),
-                    state.iteration,
-                    state.env_steps
-                );
-                return Ok(Some(state));
-            }
-            Err(e) => {
-                eprintln!(
-                    "warning: checkpoint {} does not load ({e}); trying the one before it",
-                    dir.display()
-                );
-                bad.push((dir, e.to_string()));
-            }
-        }
-    }
-    if !bad.is_empty() {
-        return Err(TrainError::Checkpoint {
-            path: ckpts.dir().to_path_buf(),
-            reason: format!(
-                "no checkpoint to resume from loads ({})",
-                tacl_train::checkpoint::describe(&bad)
-            ),
-        });
-    }
-    Ok(None)
-}
-
-fn progress_bar(cfg: &DistillConfig, start: u64) -> Option<indicatif::ProgressBar> {
-    use std::io::IsTerminal;
-    if !cfg.runner.progress || !std::io::stderr().is_terminal() {
-        return None;
-    }
-    let b = indicatif::ProgressBar::new(cfg.runner.max_iterations);
-    b.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{elapsed_precise} [{bar:30}] {pos}/{len} it ({per_sec}, ETA {eta}) {msg}",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
-        .progress_chars("=> "),
-    );
-    b.set_position(start);
-    b.reset_eta();
-    Some(b)
-}
-
-/// The progress bar, or a line every 10 iterations without a terminal.
-fn report(bar: Option<&indicatif::ProgressBar>, rec: &DistillRecord, max: u64) {
-    let completion = rec
-        .episode
-        .waypoint_completion
-        .map_or("-".into(), |c| format!("{:.1} %", 100.0 * c));
-    let msg = format!(
-        "{:.0} steps/s  action loss {:.3}  yaw loss {:.3}  completion {completion}",
-        rec.perf.steps_per_s, rec.loss.action, rec.loss.yaw
-    );
-    if let Some(b) = bar {
-        b.set_position(rec.iteration);
-        b.set_message(msg);
-    } else if rec.iteration.is_multiple_of(10) || rec.iteration == 1 {
-        eprintln!(
-            "iteration {}/{max}  {msg}  wall {:.0} s",
-            rec.iteration, rec.wall_s
-        );
-    }
 }
