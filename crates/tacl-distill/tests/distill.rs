@@ -310,3 +310,45 @@ fn defaults_are_the_documented_ones() {
     assert_eq!(shipped.student, d.student);
     assert_eq!(shipped.camera, d.camera);
 }
+
+#[test]
+fn an_hcl_teachers_levels_carry_over_to_fewer_environments() {
+    let _g = TORCH.lock().unwrap_or_else(|e| e.into_inner());
+    let tmp = tempfile::tempdir().unwrap();
+    let teacher = tmp.path().join("teacher");
+    let mut t = teacher_config();
+    t.map = toml::from_str(
+        r#"
+        preset = "map-hcl"
+        [map_hcl]
+        levels = 2
+        instances = 1
+        border_m = 1.0
+        "#,
+    )
+    .unwrap();
+    t.tasks.source = tacl_train::Method::Hcl;
+    train(Some(&t), &teacher, &TrainOptions::default()).unwrap();
+    let levels = |dir: &Path| -> Vec<u32> {
+        let p = dir.join("tasks/hcl_levels.json");
+        serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+    };
+    let ckpt = teacher.join("checkpoints/ckpt_00000002");
+    assert_eq!(levels(&ckpt).len(), 6);
+    // Levels of the teacher's six environments, distinct enough to tell a
+    // spread from a copy or a reset.
+    let taught = vec![1u32, 0, 0, 1, 1, 0];
+    std::fs::write(
+        ckpt.join("tasks/hcl_levels.json"),
+        serde_json::to_string(&taught).unwrap(),
+    )
+    .unwrap();
+    let mut c = distill_config(&teacher);
+    c.runner.max_iterations = 2;
+    let out = tmp.path().join("d");
+    distill(Some(&c), &out, &DistillOptions::default()).unwrap();
+    // Frozen: the four environments keep the levels spread from the six.
+    let spread: Vec<u32> = (0..4).map(|i| taught[i * 6 / 4]).collect();
+    assert_eq!(levels(&out.join("checkpoints/ckpt_00000002")), spread);
+    assert!(!out.join(".teacher-levels").exists());
+}
