@@ -36,51 +36,28 @@ pub(crate) fn resume(
     skipped: &mut u64,
     tasks: &mut dyn tacl_train::TrainingTasks,
 ) -> Result<Option<RunnerState>> {
-    let mut bad = Vec::new();
-    for (_, dir) in ckpts.resume_points(save_interval) {
-        let loaded = Checkpoints::read_state(&dir).and_then(|state| {
-            tacl_learn::load_weights(&student.vs, &dir.join(WEIGHTS_FILE))?;
-            let p = dir.join(OPTIMIZER_FILE);
-            let t = tacl_learn::read_checked(&p)?;
-            opt.load_state("student", &t)
-                .map_err(|reason| TrainError::Checkpoint {
-                    path: p.clone(),
-                    reason,
-                })?;
-            *skipped = t
-                .get("skipped_updates")
-                .map_or(0, |x| x.int64_value(&[0]) as u64);
-            tasks.load(&dir.join("tasks"))?;
-            Ok(state)
-        });
-        match loaded {
-            Ok(state) => {
-                eprintln!(
-                    "resuming {} from {} ({} iterations, {} env steps)",
-                    ckpts.dir().display(),
-                    dir.display(),
-                    state.iteration,
-                    state.env_steps
-                );
-                return Ok(Some(state));
-            }
-            Err(e) => {
-                eprintln!(
-                    "warning: checkpoint {} does not load ({e}); trying the one before it",
-                    dir.display()
-                );
-                bad.push((dir, e.to_string()));
-            }
-        }
-    }
-    if !bad.is_empty() {
-        return Err(TrainError::Checkpoint {
-            path: ckpts.dir().to_path_buf(),
-            reason: format!(
-                "no checkpoint to resume from loads ({})",
-                tacl_train::checkpoint::describe(&bad)
-            ),
-        });
-    }
-    Ok(None)
+    let loaded = ckpts.load_resume_point(save_interval, |dir| {
+        tacl_learn::load_weights(&student.vs, &dir.join(WEIGHTS_FILE))?;
+        let p = dir.join(OPTIMIZER_FILE);
+        let t = tacl_learn::read_checked(&p)?;
+        opt.load_state("student", &t)
+            .map_err(|reason| TrainError::Checkpoint {
+                path: p.clone(),
+                reason,
+            })?;
+        *skipped = t
+            .get("skipped_updates")
+            .map_or(0, |x| x.int64_value(&[0]) as u64);
+        tasks.load(&dir.join("tasks"))
+    })?;
+    Ok(loaded.map(|(_, dir, state)| {
+        eprintln!(
+            "resuming {} from {} ({} iterations, {} env steps)",
+            ckpts.dir().display(),
+            dir.display(),
+            state.iteration,
+            state.env_steps
+        );
+        state
+    }))
 }

@@ -215,6 +215,42 @@ impl Checkpoints {
         }
     }
 
+    /// The newest resume point (a multiple of `save_interval`) that `load`
+    /// loads (it reads the folder into the caller's learner and task source;
+    /// the counters come from `state.json` first), with its iteration and
+    /// folder; `None` when there is none. A checkpoint that does not load is
+    /// named in a warning and the one before it is tried; when none loads,
+    /// the error names every one.
+    pub fn load_resume_point(
+        &self,
+        save_interval: u64,
+        mut load: impl FnMut(&Path) -> Result<()>,
+    ) -> Result<Option<(u64, PathBuf, RunnerState)>> {
+        let mut bad = Vec::new();
+        for (it, dir) in self.resume_points(save_interval) {
+            match Self::read_state(&dir).and_then(|s| load(&dir).map(|()| s)) {
+                Ok(state) => return Ok(Some((it, dir, state))),
+                Err(e) => {
+                    eprintln!(
+                        "warning: checkpoint {} does not load ({e}); trying the one before it",
+                        dir.display()
+                    );
+                    bad.push((dir, e.to_string()));
+                }
+            }
+        }
+        if bad.is_empty() {
+            return Ok(None);
+        }
+        Err(TrainError::Checkpoint {
+            path: self.dir.clone(),
+            reason: format!(
+                "no checkpoint to resume from loads ({}); start a new run in another folder",
+                describe(&bad)
+            ),
+        })
+    }
+
     /// Reads the counters of the checkpoint in `dir`.
     pub fn read_state(dir: &Path) -> Result<RunnerState> {
         let p = dir.join("state.json");

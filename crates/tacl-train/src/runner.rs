@@ -326,48 +326,26 @@ fn resume(
     out: &Path,
 ) -> Result<Option<RunnerState>> {
     let newest = ckpts.latest();
-    let mut bad = Vec::new();
-    for (it, dir) in ckpts.resume_points(save_interval) {
-        let loaded = Checkpoints::read_state(&dir).and_then(|state| {
-            ppo.load_weights(&dir.join("policy.safetensors"))?;
-            ppo.load_optimizer(&dir.join("optimizer.safetensors"))?;
-            tasks.load(&dir.join("tasks"))?;
-            Ok(state)
-        });
-        match loaded {
-            Ok(state) => {
-                eprintln!(
-                    "resuming {} from {} ({} iterations, {} env steps)",
-                    out.display(),
-                    dir.display(),
-                    state.iteration,
-                    state.env_steps
-                );
-                if let Some((n, _)) = newest.as_ref().filter(|(n, _)| *n > it) {
-                    eprintln!(
-                        "  (the newest checkpoint is after {n} iterations: iterations {it}..{n} are \
-                         recomputed, exactly as before)"
-                    );
-                }
-                return Ok(Some(state));
-            }
-            Err(e) => {
-                eprintln!(
-                    "warning: checkpoint {} does not load ({e}); trying the one before it",
-                    dir.display()
-                );
-                bad.push((dir, e.to_string()));
-            }
+    let loaded = ckpts.load_resume_point(save_interval, |dir| {
+        ppo.load_weights(&dir.join("policy.safetensors"))?;
+        ppo.load_optimizer(&dir.join("optimizer.safetensors"))?;
+        tasks.load(&dir.join("tasks"))
+    })?;
+    if let Some((it, dir, state)) = loaded {
+        eprintln!(
+            "resuming {} from {} ({} iterations, {} env steps)",
+            out.display(),
+            dir.display(),
+            state.iteration,
+            state.env_steps
+        );
+        if let Some((n, _)) = newest.as_ref().filter(|(n, _)| *n > it) {
+            eprintln!(
+                "  (the newest checkpoint is after {n} iterations: iterations {it}..{n} are \
+                 recomputed, exactly as before)"
+            );
         }
-    }
-    if !bad.is_empty() {
-        return Err(TrainError::Checkpoint {
-            path: ckpts.dir().to_path_buf(),
-            reason: format!(
-                "no checkpoint to resume from loads ({}); start a new run in another folder",
-                crate::checkpoint::describe(&bad)
-            ),
-        });
+        return Ok(Some(state));
     }
     if let Some((n, _)) = newest {
         eprintln!(
