@@ -18,6 +18,10 @@ pub struct ExperimentConfig {
     pub title: String,
     /// Methods to train: `tacl`, `randst`, `hcl`, `tacl-nocvae`.
     pub methods: Vec<Method>,
+    /// Named variants of a method with their own training settings
+    /// (`[[variants]]`: `name`, `method`, `train`), compared beside the
+    /// methods as one more arm each: an ablation of settings at equal budget.
+    pub variants: Vec<Variant>,
     /// One run per method and seed (the run's `seed`).
     pub seeds: Vec<u64>,
     /// Environment steps of every run: the equal budget. Range [1, 10^13].
@@ -32,6 +36,10 @@ pub struct ExperimentConfig {
     pub eval_every_iterations: u64,
     /// Protocols run on every evaluated checkpoint.
     pub protocols: Vec<Protocol>,
+    /// Protocols run on each run's last checkpoint only (the paper's
+    /// robustness tests, e.g. `approach`, on the trained policies); none by
+    /// default. One also in `protocols` runs on every checkpoint.
+    pub final_protocols: Vec<Protocol>,
     /// The study's headline protocol (summary.json); the first of `protocols`
     /// when unset.
     pub headline: Option<Protocol>,
@@ -60,10 +68,12 @@ impl Default for ExperimentConfig {
         Self {
             title: "tacl experiment".into(),
             methods: vec![Method::Tacl, Method::Randst],
+            variants: Vec::new(),
             seeds: vec![1, 2],
             env_steps: 10_000_000,
             eval_every_iterations: 200,
             protocols: vec![Protocol::MapAClimb],
+            final_protocols: Vec::new(),
             headline: None,
             eval_envs: 256,
             eval_seed: 1,
@@ -73,6 +83,36 @@ impl Default for ExperimentConfig {
             train: toml::Table::new(),
         }
     }
+}
+
+/// A method with settings of its own: an arm of the experiment named
+/// `name`, its runs `<name>-seed<seed>`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Variant {
+    /// The arm's name: lower-case letters, digits and `-`, unlike any
+    /// method's name and any other variant's.
+    pub name: String,
+    /// Its method.
+    pub method: Method,
+    /// What it is, for the report (optional).
+    #[serde(default)]
+    pub about: String,
+    /// Training settings over the experiment's `[train]` (same layout).
+    #[serde(default)]
+    pub train: toml::Table,
+}
+
+/// One arm of an experiment: a method with the experiment's settings (named
+/// as the method) or a variant.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Arm {
+    /// The method's name or the variant's.
+    pub name: String,
+    /// The method.
+    pub method: Method,
+    /// Whether it is a plain method (the paper's figures apply).
+    pub plain: bool,
 }
 
 /// The methods an experiment compares (every method but `file`).
@@ -119,6 +159,8 @@ pub struct RunSpec {
     pub name: String,
     /// The method.
     pub method: Method,
+    /// Its arm's name (the method's, or its variant's).
+    pub arm: String,
     /// The seed.
     pub seed: u64,
     /// Its full training configuration.
@@ -151,14 +193,54 @@ impl ExperimentConfig {
         }
         // Paths inside [train] are relative to the experiment file too.
         resolve_paths(&mut cfg.train, base_dir);
+        for v in &mut cfg.variants {
+            resolve_paths(&mut v.train, base_dir);
+        }
         cfg.validate()?;
         Ok(cfg)
     }
 
     /// Checks every field.
     pub fn validate(&self) -> Result<()> {
-        if self.methods.is_empty() {
-            return Err(ExperimentError::config("methods", "at least one method"));
+        if self.methods.is_empty() && self.variants.is_empty() {
+            return Err(ExperimentError::config(
+                "methods",
+                "at least one method or variant",
+            ));
+        }
+        for (i, v) in self.variants.iter().enumerate() {
+            let field = format!("variants[{i}].name");
+            let ok = !v.name.is_empty()
+                && v.name
+                    .chars()
+                    .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '-');
+            if !ok {
+                return Err(ExperimentError::config(
+                    &field,
+                    format!("`{}`: use lower-case letters, digits and `-`", v.name),
+                ));
+            }
+            if Method::ALL.iter().any(|m| m.name() == v.name)
+                || self.variants[..i].iter().any(|o| o.name == v.name)
+            {
+                return Err(ExperimentError::config(
+                    &field,
+                    format!(
+                        "`{}` is taken (a method's or another variant's name)",
+                        v.name
+                    ),
+                ));
+            }
+            if !METHODS.contains(&v.method) {
+                return Err(ExperimentError::config(
+                    &format!("variants[{i}].method"),
+                    format!(
+                        "unknown method `{}`; valid: {}",
+                        v.method,
+                        METHODS.map(Method::name).join(", ")
+                    ),
+                ));
+            }
         }
         for m in &self.methods {
             if !METHODS.contains(m) {
@@ -229,8 +311,35 @@ impl ExperimentConfig {
         self.headline.unwrap_or(self.protocols[0])
     }
 
-    /// The runs, in seed then method order: a study cut short still compares
-    /// every method on its first seeds.
+    /// Every protocol the report shows: `protocols`, then the
+    /// `final_protocols` not among them.
+    pub fn all_protocols(&self) -> Vec<Protocol> {
+        let mut v = self.protocols.clone();
+        for p in &self.final_protocols {
+            if !v.contains(p) {
+                v.push(*p);
+            }
+        }
+        v
+    }
+
+    /// The arms: the methods, then the variants.
+    pub fn arms(&self) -> Vec<Arm> {
+        let plain = self.methods.iter().map(|m| Arm {
+            name: m.name().to_string(),
+            method: *m,
+            plain: true,
+        });
+        let variants = self.variants.iter().map(|v| Arm {
+            name: v.name.clone(),
+            method: v.method,
+            plain: false,
+        });
+        plain.chain(variants).collect()
+    }
+
+    /// The runs, in seed then arm order: a study cut short still compares
+    /// every arm on its first seeds.
     pub fn runs(&self) -> Result<Vec<RunSpec>> {
         let mut base = match &self.base_config {
             Some(p) => {
@@ -246,8 +355,12 @@ impl ExperimentConfig {
         merge(&mut base, &self.train);
         let mut out = Vec::new();
         for &seed in &self.seeds {
-            for m in &self.methods {
+            for arm in self.arms() {
+                let m = arm.method;
                 let mut t = base.clone();
+                if let Some(v) = self.variants.iter().find(|v| v.name == arm.name) {
+                    merge(&mut t, &v.train);
+                }
                 t.insert("seed".into(), toml::Value::Integer(seed as i64));
                 let mut tasks = toml::Table::new();
                 tasks.insert("source".into(), toml::Value::String(m.name().into()));
@@ -276,8 +389,9 @@ impl ExperimentConfig {
                     .try_into()
                     .map_err(|e: toml::de::Error| ExperimentError::config("train", e.message()))?;
                 out.push(RunSpec {
-                    name: format!("{m}-seed{seed}"),
-                    method: *m,
+                    name: format!("{}-seed{seed}", arm.name),
+                    method: m,
+                    arm: arm.name,
                     seed,
                     config,
                 });

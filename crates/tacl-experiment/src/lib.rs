@@ -22,5 +22,5 @@ pub mod snapshot;
 pub use config::{ExperimentConfig, RunSpec};
 pub use error::{ExperimentError, Result};
 pub use layout::Layout;
-pub use report::{MethodSummary, Summary};
+pub use report::{AblationSummary, MethodSummary, Summary};
 pub use run::{RunOptions, all_evaluated, run, run_with};

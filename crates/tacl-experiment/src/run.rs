@@ -19,7 +19,8 @@ use crate::report::Summary;
 /// Which parts of an experiment one call does.
 #[derive(Clone, Debug, Default)]
 pub struct RunOptions {
-    /// Only the runs of these methods (all when `None`).
+    /// Only the runs of these methods, their variants included (all when
+    /// `None`).
     pub methods: Option<Vec<Method>>,
     /// Only the runs of these seeds (all when `None`).
     pub seeds: Option<Vec<u64>>,
@@ -57,11 +58,11 @@ impl RunOptions {
             .methods
             .iter()
             .flatten()
-            .find(|m| !cfg.methods.contains(m))
+            .find(|m| !cfg.arms().iter().any(|a| a.method == **m))
         {
             return Err(ExperimentError::config(
                 "--methods",
-                format!("`{m}` is not one of the experiment's methods"),
+                format!("`{m}` is not the method of any of the experiment's arms"),
             ));
         }
         if let Some(s) = self.seeds.iter().flatten().find(|s| !cfg.seeds.contains(s)) {
@@ -177,7 +178,8 @@ fn train_run(
 
 /// The (iteration, protocol) pairs of a run still to evaluate: checkpoints at
 /// multiples of `eval_every_iterations`, and the last one when the run's
-/// training is over (`trained`; otherwise once its budget is spent).
+/// training is over (`trained`; otherwise once its budget is spent), which
+/// also gets the `final_protocols`.
 fn pending(
     cfg: &ExperimentConfig,
     layout: &Layout,
@@ -194,7 +196,12 @@ fn pending(
         if !(it.is_multiple_of(cfg.eval_every_iterations) || Some(*it) == last) {
             continue;
         }
-        for &p in &cfg.protocols {
+        let protocols = if Some(*it) == last {
+            cfg.all_protocols()
+        } else {
+            cfg.protocols.clone()
+        };
+        for p in protocols {
             if !layout.eval_file(&r.name, p, *it).is_file() {
                 out.push((*it, p));
             }

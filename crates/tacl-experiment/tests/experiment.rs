@@ -32,7 +32,8 @@ methods = ["tacl", "randst", "tacl-nocvae"]
 seeds = [1]
 env_steps = 4608
 eval_every_iterations = 3
-protocols = ["map-a-climb", "approach", "random-feasible"]
+protocols = ["map-a-climb", "random-feasible"]
+final_protocols = ["approach"]
 eval_envs = 16
 [protocol]
 climb_trials_per_platform = 2
@@ -56,7 +57,6 @@ random_trials = 8
     let figs = figures_of(&report);
     for want in [
         "learning-map-a-climb.png",
-        "learning-approach.png",
         "learning-random-feasible.png",
         "by-height-map-a-climb-tacl.png",
         "by-height-map-a-climb-randst.png",
@@ -65,6 +65,8 @@ random_trials = 8
         "curriculum-height.png",
         "curriculum-difficulty.png",
         "curriculum-bins-tacl-seed1.png",
+        "evaluator-accuracy.png",
+        "sampler-energy.png",
     ] {
         assert!(
             figs.iter().any(|f| f == want),
@@ -181,9 +183,71 @@ random_trials = 8
         "{report}"
     );
     assert!(out.join("summary.json").is_file());
-    // Checkpoints at 3 and 6 iterations, each evaluated with every protocol.
+    // Checkpoints at 3 and 6 iterations, each evaluated with every protocol;
+    // the final protocol on the last one only.
     let evals = out.join("evals/tacl-seed1");
-    assert_eq!(std::fs::read_dir(&evals).unwrap().count(), 6);
+    assert_eq!(std::fs::read_dir(&evals).unwrap().count(), 5);
+    assert!(evals.join("approach-00000006.json").is_file());
+    assert!(!evals.join("approach-00000003.json").exists());
+    assert!(report.contains("| tacl | approach |"), "{report}");
+    // summary.json: every protocol by method, and the ablation's figures
+    // (an evaluator for the curriculum runs only), read back with its type.
+    let back: tacl_experiment::Summary =
+        serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    let protocols: Vec<&String> = back.by_protocol.keys().collect();
+    assert_eq!(protocols, ["approach", "map-a-climb", "random-feasible"]);
+    for by_method in back.by_protocol.values() {
+        assert_eq!(by_method.len(), 3);
+        for m in by_method.values() {
+            assert_eq!(m.iterations, [6]);
+            assert!(m.ci_low <= m.success && m.success <= m.ci_high);
+        }
+    }
+    assert_eq!(
+        back.by_protocol["map-a-climb"]["tacl"].success,
+        back.methods["tacl"].success
+    );
+    assert_eq!(back.ablation.len(), 3);
+    assert!(back.ablation["randst"].evaluator_accuracy.is_none());
+    assert!(back.ablation["randst"].sampler_energy.is_none());
+    for m in ["tacl", "tacl-nocvae"] {
+        let a = &back.ablation[m];
+        assert!(
+            a.evaluator_accuracy
+                .is_some_and(|x| (0.0..=1.0).contains(&x)),
+            "{a:?}"
+        );
+        assert!(
+            a.in_loop_accuracy.is_some_and(|x| (0.0..=1.0).contains(&x)),
+            "{a:?}"
+        );
+        assert!(a.sampler_energy.is_some_and(f64::is_finite), "{a:?}");
+        assert_eq!(a.success, back.by_protocol["random-feasible"][m].success);
+    }
+    // The ablation table in the paper's order, with the paper's figures.
+    let rows: Vec<&str> = report
+        .lines()
+        .skip_while(|l| !l.starts_with("| method | evaluator accuracy |"))
+        .skip(2)
+        .take_while(|l| l.starts_with('|'))
+        .collect();
+    assert_eq!(rows.len(), 3, "{report}");
+    assert!(
+        rows[0].starts_with("| randst | - |") && rows[0].ends_with("| 35.2 % |"),
+        "{rows:?}"
+    );
+    assert!(
+        rows[1].starts_with("| tacl-nocvae |") && rows[1].contains("| 67.3 % | 0.013 | 47.4 % |"),
+        "{rows:?}"
+    );
+    assert!(
+        rows[2].starts_with("| tacl |") && rows[2].contains("| 92.5 % |"),
+        "{rows:?}"
+    );
+    assert!(
+        report.contains("- success, tacl above randst: "),
+        "{report}"
+    );
 
     // Running again redoes nothing: the evaluation files keep their bytes and times.
     let stamp = |p: &Path| std::fs::metadata(p).unwrap().modified().unwrap();
@@ -218,6 +282,12 @@ eval_every_iterations = 2
 protocols = ["hcl-max", "hcl-levels"]
 headline = "hcl-max"
 eval_envs = 16
+[[variants]]
+name = "hcl-tol3"
+method = "hcl"
+about = "a looser time limit"
+[variants.train.env.segments]
+time_tolerance_s = 3.0
 [protocol]
 hcl_rollouts = 2
 hcl_level_rollouts = 1
@@ -265,9 +335,23 @@ border_m = 1.0"#
         assert!(out.join("figures").join(f).is_file(), "{f}");
     }
     assert!(
-        report.contains("| level | hcl success, completion |"),
+        report.contains("| level | hcl success, completion | hcl-tol3 success, completion |"),
         "{report}"
     );
+    // The variant: its own run with its setting over the experiment's, one
+    // more arm of the report and the summary.
+    let v = tacl_train::TrainConfig::load(&out.join("runs/hcl-tol3-seed1/config.toml")).unwrap();
+    assert_eq!(v.env.segments.time_tolerance_s, 3.0);
+    assert_eq!(run.config.env.segments.time_tolerance_s, 1.0);
+    assert_eq!(v.tasks.source, tacl_train::Method::Hcl);
+    assert!(
+        report.contains(
+            "- **hcl-tol3** (hcl), a looser time limit: `[env.segments]; time_tolerance_s = 3.0`"
+        ),
+        "{report}"
+    );
+    assert!(report.contains("| hcl-tol3 | hcl-levels |"), "{report}");
+    assert_eq!(s.by_protocol["hcl-levels"]["hcl-tol3"].trials, 4 * 2);
     let e: tacl_eval::eval::EvalReport = serde_json::from_slice(
         &std::fs::read(out.join("evals/hcl-seed1/hcl-levels-00000002.json")).unwrap(),
     )
@@ -290,6 +374,42 @@ fn bad_experiment_files_name_the_field() {
     );
     let e = ExperimentConfig::parse("protocols = [\"hcl-min\"]", d).unwrap_err();
     assert!(e.to_string().contains("hcl-min"), "{e}");
+    let e = ExperimentConfig::parse("final_protocols = [\"approach-x\"]", d).unwrap_err();
+    assert!(
+        e.to_string().contains("final_protocols") && e.to_string().contains("approach-x"),
+        "{e}"
+    );
+    for (variant, field, says) in [
+        (
+            "name = \"Tol 3\"\nmethod = \"tacl\"",
+            "variants[0].name",
+            "lower-case",
+        ),
+        (
+            "name = \"randst\"\nmethod = \"tacl\"",
+            "variants[0].name",
+            "taken",
+        ),
+        (
+            "name = \"a\"\nmethod = \"file\"",
+            "variants[0].method",
+            "unknown method",
+        ),
+    ] {
+        let e = ExperimentConfig::parse(&format!("[[variants]]\n{variant}"), d).unwrap_err();
+        let e = e.to_string();
+        assert!(e.contains(field) && e.contains(says), "{e}");
+    }
+    let twice = "[[variants]]\nname = \"a\"\nmethod = \"tacl\"\n".repeat(2);
+    let e = ExperimentConfig::parse(&twice, d).unwrap_err().to_string();
+    assert!(e.contains("variants[1].name") && e.contains("taken"), "{e}");
+    let e = ExperimentConfig::parse(
+        "[[variants]]\nname = \"a\"\nmethod = \"tacl\"\n[variants.train.runner]\nnum_envs = 0",
+        d,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("a-seed1") && e.contains("num_envs"), "{e}");
     let e = ExperimentConfig::parse("env_steps = 0", d).unwrap_err();
     assert!(e.to_string().contains("env_steps"), "{e}");
     let e = ExperimentConfig::parse("headline = \"approach\"", d).unwrap_err();

@@ -18,7 +18,7 @@ pub struct ExperimentArgs {
     /// running again resumes and skips finished parts.
     #[arg(long)]
     pub out: PathBuf,
-    /// Only the runs of these methods (comma-separated); no report is written.
+    /// Only the runs of these methods, their variants included (comma-separated); no report is written.
     /// Several processes can share one experiment folder this way.
     #[arg(long, value_delimiter = ',')]
     pub methods: Option<Vec<String>>,

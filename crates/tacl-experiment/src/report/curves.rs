@@ -9,23 +9,23 @@ use tacl_eval::{EvalReport, Protocol, Rate};
 
 use crate::Result;
 use tacl_plot::Series;
-use tacl_train::Method;
 
 use super::Ctx;
 use super::common::{chart, family_chart, pct, pool_groups, pooled, spread};
-use crate::config::RunSpec;
+use crate::config::{Arm, RunSpec};
 use crate::layout::{Layout, read_evals};
 
 /// Success against environment steps, one line per method, per protocol.
 pub(crate) fn learning_curves(ctx: &Ctx, md: &mut String) -> Result<()> {
-    let (cfg, layout, fig, methods) = (ctx.cfg, ctx.layout, &ctx.fig, &ctx.methods);
+    let (cfg, layout, fig) = (ctx.cfg, ctx.layout, &ctx.fig);
     // Learning curves of every protocol.
     let _ = writeln!(md, "\n## Success along training\n");
     for &p in &cfg.protocols {
         let mut series = Vec::new();
-        for m in methods {
+        for arm in &ctx.arms {
+            let m = &arm.name;
             let mut by_it: BTreeMap<u64, Vec<EvalReport>> = BTreeMap::new();
-            for r in ctx.runs_of(*m) {
+            for r in ctx.runs_of(m) {
                 for e in read_evals(layout, &r.name, p) {
                     by_it.entry(e.iteration).or_default().push(e);
                 }
@@ -38,7 +38,7 @@ pub(crate) fn learning_curves(ctx: &Ctx, md: &mut String) -> Result<()> {
                 })
                 .collect();
             series.push(Series {
-                label: m.to_string(),
+                label: m.clone(),
                 points: pts,
             });
         }
@@ -58,12 +58,13 @@ pub(crate) fn learning_curves(ctx: &Ctx, md: &mut String) -> Result<()> {
 
 /// The per-height, per-family, per-level and per-direction figures.
 pub(crate) fn protocol_figures(ctx: &Ctx, md: &mut String) -> Result<()> {
-    let (cfg, layout, runs, fig, methods) = (ctx.cfg, ctx.layout, ctx.runs, &ctx.fig, &ctx.methods);
+    let (layout, runs, fig) = (ctx.layout, ctx.runs, &ctx.fig);
     // Per-height, per-family and per-direction figures.
-    for &p in &cfg.protocols {
-        for m in methods {
+    for p in ctx.cfg.all_protocols() {
+        for arm in &ctx.arms {
+            let m = &arm.name;
             let mut by_it: BTreeMap<u64, Vec<EvalReport>> = BTreeMap::new();
-            for r in ctx.runs_of(*m) {
+            for r in ctx.runs_of(m) {
                 for e in read_evals(layout, &r.name, p) {
                     by_it.entry(e.iteration).or_default().push(e);
                 }
@@ -170,7 +171,7 @@ pub(crate) fn protocol_figures(ctx: &Ctx, md: &mut String) -> Result<()> {
             }
         }
         if p == Protocol::HclLevels {
-            levels_comparison(md, fig, layout, methods, runs)?;
+            levels_comparison(md, fig, layout, &ctx.arms, runs)?;
         }
     }
     Ok(())
@@ -184,14 +185,14 @@ fn levels_comparison(
     md: &mut String,
     fig: &Path,
     layout: &Layout,
-    methods: &[Method],
+    arms: &[Arm],
     runs: &[RunSpec],
 ) -> Result<()> {
     // Per method and level: the pooled success and the trial-weighted completion.
     let mut cols: Vec<BTreeMap<usize, (Rate, f64)>> = Vec::new();
-    for m in methods {
+    for arm in arms {
         let mut acc: BTreeMap<usize, (u64, u64, f64)> = BTreeMap::new();
-        for r in runs.iter().filter(|r| r.method == *m) {
+        for r in runs.iter().filter(|r| r.arm == arm.name) {
             let Some(e) = read_evals(layout, &r.name, Protocol::HclLevels).pop() else {
                 continue;
             };
@@ -222,11 +223,11 @@ fn levels_comparison(
         ),
         ("levels-completion.png", "waypoint completion", |v| v.1),
     ] {
-        let series = methods
+        let series = arms
             .iter()
             .zip(&cols)
-            .map(|(m, c)| Series {
-                label: m.to_string(),
+            .map(|(a, c)| Series {
+                label: a.name.clone(),
                 points: c.iter().map(|(l, v)| (*l as f64, pick(v))).collect(),
             })
             .collect();
@@ -243,12 +244,11 @@ fn levels_comparison(
     let _ = writeln!(
         md,
         "| level | {} |\n|---|{}",
-        methods
-            .iter()
-            .map(|m| format!("{m} success, completion"))
+        arms.iter()
+            .map(|a| format!("{} success, completion", a.name))
             .collect::<Vec<_>>()
             .join(" | "),
-        "---|".repeat(methods.len())
+        "---|".repeat(arms.len())
     );
     let all: std::collections::BTreeSet<usize> =
         cols.iter().flat_map(|c| c.keys().copied()).collect();

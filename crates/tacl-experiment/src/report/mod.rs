@@ -15,17 +15,15 @@ use std::path::PathBuf;
 use serde::{Deserialize, Serialize};
 use tacl_eval::{Protocol, write_json};
 
+use crate::config::{Arm, ExperimentConfig, RunSpec};
 use crate::error::{ExperimentError, Result};
-use tacl_train::Method;
-
-use crate::config::{ExperimentConfig, RunSpec};
 use crate::layout::Layout;
 
 /// One method's headline figures (pooled over seeds at each run's last
 /// evaluated checkpoint).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct MethodSummary {
-    /// Success on the headline protocol, pooled over seeds.
+    /// Success on the protocol, pooled over seeds.
     pub success: f64,
     /// Lower end of its 95 % Wilson interval.
     pub ci_low: f64,
@@ -41,6 +39,32 @@ pub struct MethodSummary {
     pub seeds: Vec<u64>,
     /// Success of each seed's run.
     pub per_seed: Vec<f64>,
+    /// The iteration each seed's figure comes from (its last evaluated
+    /// checkpoint).
+    #[serde(default)]
+    pub iterations: Vec<u64>,
+}
+
+/// One method's ablation figures (the paper's Table 4 columns), means over
+/// seeds; `None` for a method without an evaluator (RandST, HCL-E).
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct AblationSummary {
+    /// Accuracy of the evaluator at each run's last checkpoint on the
+    /// labelled segments of the random-feasible trials.
+    pub evaluator_accuracy: Option<f64>,
+    /// Held-out accuracy of the in-loop refits, mean over the adopted updates
+    /// of the runs.
+    pub in_loop_accuracy: Option<f64>,
+    /// Final sampler energy of the last adopted update, mean over seeds.
+    pub sampler_energy: Option<f64>,
+    /// Random-feasible success, pooled over seeds.
+    pub success: f64,
+    /// Lower end of its 95 % Wilson interval.
+    pub ci_low: f64,
+    /// Upper end.
+    pub ci_high: f64,
+    /// Trials pooled.
+    pub trials: u64,
 }
 
 /// What `summary.json` holds.
@@ -50,8 +74,15 @@ pub struct Summary {
     pub title: String,
     /// The headline protocol.
     pub protocol: Protocol,
-    /// By method.
+    /// By method, on the headline protocol.
     pub methods: BTreeMap<String, MethodSummary>,
+    /// By protocol (its name), then by method: every protocol of the report.
+    #[serde(default)]
+    pub by_protocol: BTreeMap<String, BTreeMap<String, MethodSummary>>,
+    /// By method: the ablation figures (when the experiment evaluates
+    /// random-feasible).
+    #[serde(default)]
+    pub ablation: BTreeMap<String, AblationSummary>,
 }
 
 /// What every section reads.
@@ -60,13 +91,13 @@ pub(crate) struct Ctx<'a> {
     pub layout: &'a Layout,
     pub runs: &'a [RunSpec],
     pub fig: PathBuf,
-    pub methods: Vec<Method>,
+    pub arms: Vec<Arm>,
 }
 
 impl<'a> Ctx<'a> {
-    /// The runs of method `m`, in seed order.
-    pub fn runs_of(&self, m: Method) -> impl Iterator<Item = &'a RunSpec> + use<'a> {
-        self.runs.iter().filter(move |r| r.method == m)
+    /// The runs of the arm named `arm`, in seed order.
+    pub fn runs_of<'b>(&self, arm: &'b str) -> impl Iterator<Item = &'a RunSpec> + use<'a, 'b> {
+        self.runs.iter().filter(move |r| r.arm == arm)
     }
 }
 
@@ -79,7 +110,7 @@ pub fn write(cfg: &ExperimentConfig, layout: &Layout, runs: &[RunSpec]) -> Resul
         layout,
         runs,
         fig,
-        methods: cfg.methods.clone(),
+        arms: cfg.arms(),
     };
     let mut md = String::new();
     let _ = writeln!(md, "# {}\n", cfg.title);
@@ -88,20 +119,43 @@ pub fn write(cfg: &ExperimentConfig, layout: &Layout, runs: &[RunSpec]) -> Resul
         "Methods {} x seeds {:?}, {} environment steps each, checkpoints evaluated every {} iterations. \
          Every success is trajectory-level (every waypoint reached), with its 95 % Wilson interval; \
          rates pool the seeds' trials.\n",
-        cfg.methods
+        ctx.arms
             .iter()
-            .map(|m| m.name())
+            .map(|a| a.name.as_str())
             .collect::<Vec<_>>()
             .join(", "),
         cfg.seeds,
         cfg.env_steps,
         cfg.eval_every_iterations
     );
-    let summary = results::headline(&ctx, &mut md)?;
+    if !cfg.variants.is_empty() {
+        let _ = writeln!(
+            md,
+            "Variants (a method with settings over the experiment's `[train]`):\n"
+        );
+        for v in &cfg.variants {
+            let over = toml::to_string(&v.train).unwrap_or_default();
+            let over: Vec<&str> = over.lines().filter(|l| !l.trim().is_empty()).collect();
+            let _ = writeln!(
+                md,
+                "- **{}** ({}){}: `{}`",
+                v.name,
+                v.method,
+                if v.about.is_empty() {
+                    String::new()
+                } else {
+                    format!(", {}", v.about)
+                },
+                over.join("; ")
+            );
+        }
+        let _ = writeln!(md);
+    }
+    let mut summary = results::headline(&ctx, &mut md)?;
     curves::learning_curves(&ctx, &mut md)?;
     curves::protocol_figures(&ctx, &mut md)?;
     curriculum::section(&ctx, &mut md)?;
-    ablation::section(&ctx, &mut md);
+    summary.ablation = ablation::section(&ctx, &mut md)?;
     if cfg.videos {
         videos::section(&ctx, &mut md);
     }

@@ -1,6 +1,6 @@
 //! The headline section: every method's success on every protocol at the
 //! end of training, the pairwise comparison on the headline protocol, and
-//! `summary.json`'s figures.
+//! `summary.json`'s success figures (headline and by protocol).
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -15,13 +15,15 @@ use crate::layout::read_evals;
 
 /// Writes the results table and returns the summary.
 pub(crate) fn headline(ctx: &Ctx, md: &mut String) -> Result<Summary> {
-    let (cfg, layout, methods) = (ctx.cfg, ctx.layout, &ctx.methods);
+    let (cfg, layout) = (ctx.cfg, ctx.layout);
     // Headline table and summary.
     let headline = cfg.headline();
     let mut summary = Summary {
         title: cfg.title.clone(),
         protocol: headline,
         methods: BTreeMap::new(),
+        by_protocol: BTreeMap::new(),
+        ablation: BTreeMap::new(),
     };
     let _ = writeln!(md, "## Results at the end of training\n");
     let _ = writeln!(
@@ -29,10 +31,11 @@ pub(crate) fn headline(ctx: &Ctx, md: &mut String) -> Result<Summary> {
         "| method | protocol | success | env steps | wall time |"
     );
     let _ = writeln!(md, "|---|---|---|---|---|");
-    for m in methods {
-        for &p in &cfg.protocols {
+    for arm in &ctx.arms {
+        let m = &arm.name;
+        for p in cfg.all_protocols() {
             let finals: Vec<EvalReport> = ctx
-                .runs_of(*m)
+                .runs_of(m)
                 .filter_map(|r| read_evals(layout, &r.name, p).pop())
                 .collect();
             if finals.is_empty() {
@@ -41,7 +44,7 @@ pub(crate) fn headline(ctx: &Ctx, md: &mut String) -> Result<Summary> {
             let refs: Vec<&EvalReport> = finals.iter().collect();
             let rate = pooled(&refs);
             let wall: f64 = ctx
-                .runs_of(*m)
+                .runs_of(m)
                 .filter_map(|r| {
                     tacl_train::checkpoint::Checkpoints::new(&layout.run_dir(&r.name))
                         .latest()
@@ -56,21 +59,25 @@ pub(crate) fn headline(ctx: &Ctx, md: &mut String) -> Result<Summary> {
                 pct(&rate),
                 wall
             );
+            let ms = MethodSummary {
+                success: rate.rate,
+                ci_low: rate.ci_low,
+                ci_high: rate.ci_high,
+                trials: rate.trials,
+                env_steps: steps,
+                wall_s: wall,
+                seeds: ctx.runs_of(m).map(|r| r.seed).collect(),
+                per_seed: finals.iter().map(|f| f.success.rate).collect(),
+                iterations: finals.iter().map(|f| f.iteration).collect(),
+            };
             if p == headline {
-                summary.methods.insert(
-                    m.to_string(),
-                    MethodSummary {
-                        success: rate.rate,
-                        ci_low: rate.ci_low,
-                        ci_high: rate.ci_high,
-                        trials: rate.trials,
-                        env_steps: steps,
-                        wall_s: wall,
-                        seeds: ctx.runs_of(*m).map(|r| r.seed).collect(),
-                        per_seed: finals.iter().map(|f| f.success.rate).collect(),
-                    },
-                );
+                summary.methods.insert(m.clone(), ms.clone());
             }
+            summary
+                .by_protocol
+                .entry(p.name().to_string())
+                .or_default()
+                .insert(m.clone(), ms);
         }
     }
     let ms: Vec<(&String, &MethodSummary)> = summary.methods.iter().collect();

@@ -143,8 +143,8 @@ pub(crate) fn section(ctx: &Ctx, md: &mut String) {
         return;
     }
     let mut lines = Vec::new();
-    for &m in &ctx.methods {
-        let Some(run) = ctx.runs_of(m).next() else {
+    for arm in &ctx.arms {
+        let Some(run) = ctx.runs_of(&arm.name).next() else {
             continue;
         };
         let Some((it, _)) = Checkpoints::new(&ctx.layout.run_dir(&run.name)).latest() else {
