@@ -351,6 +351,13 @@ border_m = 1.0"#
         "{report}"
     );
     assert!(report.contains("| hcl-tol3 | hcl-levels |"), "{report}");
+    let glance = report
+        .lines()
+        .skip_while(|l| !l.starts_with("## Arms side by side"))
+        .find(|l| l.starts_with("| hcl-tol3 | ") && l.contains("(n=8) |"))
+        .unwrap_or_else(|| panic!("no arms table: {report}"));
+    assert!(report.contains("## Arms side by side"), "{report}");
+    assert!(glance.ends_with(" % | - | - | - |"), "{glance}");
     assert_eq!(s.by_protocol["hcl-levels"]["hcl-tol3"].trials, 4 * 2);
     let e: tacl_eval::eval::EvalReport = serde_json::from_slice(
         &std::fs::read(out.join("evals/hcl-seed1/hcl-levels-00000002.json")).unwrap(),

@@ -52,7 +52,7 @@ type Points = Vec<(f64, f64)>;
 
 /// Held-out accuracy of every refit of a run and the final sampler energy
 /// of every adopted update, by iteration.
-fn in_loop(layout: &Layout, run: &str) -> (Points, Points) {
+pub(crate) fn in_loop(layout: &Layout, run: &str) -> (Points, Points) {
     let (mut acc, mut energy) = (Vec::new(), Vec::new());
     for u in UpdateRecord::read_all(&layout.run_dir(run)) {
         let Some(f) = u.refit() else { continue };

@@ -2,6 +2,7 @@
 //! written section by section from the evaluation files and run folders.
 
 mod ablation;
+mod arms;
 mod common;
 mod curriculum;
 mod curves;
@@ -152,6 +153,7 @@ pub fn write(cfg: &ExperimentConfig, layout: &Layout, runs: &[RunSpec]) -> Resul
         let _ = writeln!(md);
     }
     let mut summary = results::headline(&ctx, &mut md)?;
+    arms::section(&ctx, &mut md)?;
     curves::learning_curves(&ctx, &mut md)?;
     curves::protocol_figures(&ctx, &mut md)?;
     curriculum::section(&ctx, &mut md)?;
