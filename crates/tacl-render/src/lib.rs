@@ -10,8 +10,10 @@ pub mod error;
 pub mod frame;
 #[cfg(feature = "viewer")]
 pub mod live;
+pub mod markers;
 pub mod overlay;
 pub mod pick;
+pub mod replay;
 pub mod shade;
 pub mod trial;
 pub mod video;

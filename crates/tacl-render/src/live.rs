@@ -11,7 +11,8 @@ use mujoco_rs::viewer::MjViewer;
 
 use crate::error::{RenderError, Result};
 use crate::frame::{MAX_MARKERS, draw_markers};
-use crate::trial::{Progress, Replay, markers};
+use crate::markers::{Progress, markers};
+use crate::replay::Replay;
 
 /// How a live view runs.
 #[derive(Clone, Copy, Debug)]

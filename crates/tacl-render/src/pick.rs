@@ -12,7 +12,7 @@ use tacl_eval::Protocol;
 use tacl_eval::protocol::Trial;
 
 use crate::error::Result;
-use crate::trial::Replay;
+use crate::replay::Replay;
 
 /// Most trials replayed to find one clip's trial.
 pub const MAX_TRIES: usize = 40;

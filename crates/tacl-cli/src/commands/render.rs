@@ -8,7 +8,8 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Result;
 use tacl_eval::Protocol;
-use tacl_render::trial::{Rendered, Replay, TrialVideo, render_trial};
+use tacl_render::replay::Replay;
+use tacl_render::trial::{Rendered, TrialVideo, render_trial};
 
 /// What `tacl render` and `tacl view` replay: a run's checkpoint and the
 /// trials of a protocol or a trajectory file.

@@ -14,7 +14,8 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 use tacl_eval::Protocol;
 use tacl_render::pick::{MAX_TRIES, Pick, find, wants};
-use tacl_render::trial::{Replay, TrialVideo};
+use tacl_render::replay::Replay;
+use tacl_render::trial::TrialVideo;
 use tacl_train::checkpoint::Checkpoints;
 
 use super::Ctx;
