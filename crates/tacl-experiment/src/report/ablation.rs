@@ -146,7 +146,9 @@ pub(crate) fn section(ctx: &Ctx, md: &mut String) -> Result<BTreeMap<String, Abl
             opt(s.in_loop_accuracy, 3),
             opt(s.sampler_energy, 3),
             pct(&rate),
-            paper.map_or_else(|| "-".into(), |p| opt(p.1.map(|a| 100.0 * a), 1) + " %"),
+            paper
+                .and_then(|p| p.1)
+                .map_or_else(|| "-".into(), |a| format!("{:.1} %", 100.0 * a)),
             paper.map_or_else(|| "-".into(), |p| opt(p.2, 3)),
             paper.map_or_else(|| "-".into(), |p| format!("{:.1} %", 100.0 * p.3)),
         );
