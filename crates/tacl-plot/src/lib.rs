@@ -9,6 +9,8 @@ use std::sync::Once;
 
 use plotters::prelude::*;
 
+mod text;
+
 /// A chart could not be drawn or written.
 #[derive(Debug, thiserror::Error)]
 #[error("{path}: {reason}")]
@@ -20,13 +22,17 @@ pub struct PlotError {
 }
 
 static FONT: Once = Once::new();
+const FONT_BYTES: &[u8] = include_bytes!("../../../assets/fonts/DejaVuSans.ttf");
 
-fn register_font() {
+/// Registers the font with plotters (its text layout: anchors, label areas)
+/// and returns it for [`text::Bearings`], which draws the glyphs.
+fn font() -> ab_glyph::FontRef<'static> {
     FONT.call_once(|| {
-        let bytes: &'static [u8] = include_bytes!("../../../assets/fonts/DejaVuSans.ttf");
-        plotters::style::register_font("sans-serif", FontStyle::Normal, bytes)
+        plotters::style::register_font("sans-serif", FontStyle::Normal, FONT_BYTES)
             .unwrap_or_else(|_| panic!("embedded DejaVu Sans is a valid font"));
     });
+    ab_glyph::FontRef::try_from_slice(FONT_BYTES)
+        .unwrap_or_else(|_| panic!("embedded DejaVu Sans is a valid font"))
 }
 
 /// One line of a chart.
@@ -72,14 +78,15 @@ pub fn line_chart(
     width: u32,
     height: u32,
 ) -> Result<(), PlotError> {
-    register_font();
+    let font = font();
     let err = |e: String| PlotError {
         path: path.display().to_string(),
         reason: e,
     };
     let tmp = path.with_extension("tmp.png");
     {
-        let root = BitMapBackend::new(&tmp, (width, height)).into_drawing_area();
+        let backend = BitMapBackend::new(&tmp, (width, height));
+        let root = text::Bearings::new(backend, font).into_drawing_area();
         root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
         let pts = chart.series.iter().flat_map(|s| s.points.iter());
         let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
