@@ -34,6 +34,16 @@ pub struct ExperimentConfig {
     /// iterations would cut most episodes short (a tiny experiment saving
     /// every iteration made no curriculum update at all). Range [1, 10^6].
     pub eval_every_iterations: u64,
+    /// Save more often than evaluate: the runs' `runner.save_interval` when
+    /// set (`eval_every_iterations` otherwise), so that a long study
+    /// evaluated every few thousand iterations loses at most this many when
+    /// its machine goes; only the multiples of `eval_every_iterations` (and
+    /// the last checkpoint) are evaluated. Range [1, 10^6], a divisor of
+    /// `eval_every_iterations`. Every checkpoint restarts the environments
+    /// (see above), so this is a training setting: the same value resumes
+    /// the same run.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub checkpoint_every_iterations: Option<u64>,
     /// Protocols run on every evaluated checkpoint.
     pub protocols: Vec<Protocol>,
     /// Protocols run on each run's last checkpoint only (the paper's
@@ -72,6 +82,7 @@ impl Default for ExperimentConfig {
             seeds: vec![1, 2],
             env_steps: 10_000_000,
             eval_every_iterations: 200,
+            checkpoint_every_iterations: None,
             protocols: vec![Protocol::MapAClimb],
             final_protocols: Vec::new(),
             headline: None,
@@ -274,6 +285,24 @@ impl ExperimentConfig {
                 ),
             ));
         }
+        if let Some(c) = self.checkpoint_every_iterations {
+            if !(1..=1_000_000).contains(&c) {
+                return Err(ExperimentError::config(
+                    "checkpoint_every_iterations",
+                    format!("{c} is out of range; the range is [1, 10^6]"),
+                ));
+            }
+            if !self.eval_every_iterations.is_multiple_of(c) {
+                return Err(ExperimentError::config(
+                    "checkpoint_every_iterations",
+                    format!(
+                        "{c} does not divide eval_every_iterations ({}): every evaluated \
+                         iteration must be a checkpoint",
+                        self.eval_every_iterations
+                    ),
+                ));
+            }
+        }
         if self.protocols.is_empty() {
             return Err(ExperimentError::config(
                 "protocols",
@@ -309,6 +338,13 @@ impl ExperimentConfig {
     /// The headline protocol.
     pub fn headline(&self) -> Protocol {
         self.headline.unwrap_or(self.protocols[0])
+    }
+
+    /// The runs' save interval: `checkpoint_every_iterations`, else
+    /// `eval_every_iterations`.
+    pub fn save_every_iterations(&self) -> u64 {
+        self.checkpoint_every_iterations
+            .unwrap_or(self.eval_every_iterations)
     }
 
     /// Every protocol the report shows: `protocols`, then the
@@ -375,7 +411,7 @@ impl ExperimentConfig {
                 let mut runner = toml::Table::new();
                 for (k, v) in [
                     ("max_env_steps", self.env_steps as i64),
-                    ("save_interval", self.eval_every_iterations as i64),
+                    ("save_interval", self.save_every_iterations() as i64),
                     ("keep_checkpoints", 0),
                     ("max_iterations", iterations as i64),
                 ] {

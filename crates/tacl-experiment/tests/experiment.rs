@@ -417,6 +417,18 @@ fn bad_experiment_files_name_the_field() {
     .unwrap_err()
     .to_string();
     assert!(e.contains("a-seed1") && e.contains("num_envs"), "{e}");
+    let e = ExperimentConfig::parse(
+        "eval_every_iterations = 500\ncheckpoint_every_iterations = 300",
+        d,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("checkpoint_every_iterations") && e.contains("does not divide"),
+        "{e}"
+    );
+    let e = ExperimentConfig::parse("checkpoint_every_iterations = 0", d).unwrap_err();
+    assert!(e.to_string().contains("[1, 10^6]"), "{e}");
     let e = ExperimentConfig::parse("env_steps = 0", d).unwrap_err();
     assert!(e.to_string().contains("env_steps"), "{e}");
     let e = ExperimentConfig::parse("headline = \"approach\"", d).unwrap_err();

@@ -18,6 +18,7 @@ methods = ["tacl", "randst"]
 seeds = [1]
 env_steps = 2304
 eval_every_iterations = 2
+checkpoint_every_iterations = 1
 protocols = ["map-a-climb"]
 eval_envs = 16
 [protocol]
@@ -44,6 +45,17 @@ climb_trials_per_platform = 1
         out.join("evals/randst-seed1/map-a-climb-00000003.json")
             .is_file()
     );
+    // Saved every iteration, evaluated at multiples of 2 and at the end.
+    assert!(
+        out.join("runs/randst-seed1/checkpoints/ckpt_00000001")
+            .is_dir()
+    );
+    assert!(
+        !out.join("evals/randst-seed1/map-a-climb-00000001.json")
+            .exists()
+    );
+    let run_cfg = std::fs::read_to_string(out.join("runs/randst-seed1/config.toml")).unwrap();
+    assert!(run_cfg.contains("save_interval = 1"), "{run_cfg}");
     assert!(!out.join("runs/tacl-seed1").exists());
     assert!(!out.join("report.md").exists());
     assert!(tacl_experiment::all_evaluated(&cfg, &out, &randst_only).unwrap());
@@ -66,7 +78,8 @@ climb_trials_per_platform = 1
     );
 
     // The snapshot keeps the newest checkpoint, its evaluations and the
-    // configuration; not the TensorBoard files, not the evaluated checkpoint.
+    // configuration; not the TensorBoard files, not the evaluated checkpoint,
+    // not one between evaluations.
     let snap = dir.path().join("snap");
     let kept = tacl_experiment::snapshot::snapshot(&cfg, &out, &snap).unwrap();
     assert_eq!(kept.len(), 1);
@@ -74,11 +87,14 @@ climb_trials_per_platform = 1
     assert!(snap.join("experiment.toml").is_file());
     assert!(snap.join("runs/randst-seed1/config.toml").is_file());
     assert!(!snap.join("runs/randst-seed1/tb").exists());
-    assert!(
-        !snap
-            .join("runs/randst-seed1/checkpoints/ckpt_00000002")
-            .exists()
-    );
+    for old in ["ckpt_00000001", "ckpt_00000002"] {
+        assert!(
+            !snap
+                .join("runs/randst-seed1/checkpoints")
+                .join(old)
+                .exists()
+        );
+    }
     assert!(
         snap.join("evals/randst-seed1/map-a-climb-00000002.json")
             .is_file()
