@@ -27,6 +27,10 @@ pub struct RunOptions {
     /// Train nothing: evaluate the checkpoints there are (a run's last one
     /// only once it is trained) and write no report.
     pub eval_only: bool,
+    /// Train and evaluate nothing: write the report from the folder as it
+    /// is (a finished study's figures redrawn by a newer build, from a
+    /// committed folder that kept only its evaluations and last checkpoints).
+    pub report_only: bool,
     /// Evaluation threads (default: each run's `runner.num_threads`).
     pub eval_threads: Option<usize>,
     /// Progress bars.
@@ -71,6 +75,12 @@ impl RunOptions {
                 format!("{s} is not one of the experiment's seeds {:?}", cfg.seeds),
             ));
         }
+        if self.report_only && !self.whole() {
+            return Err(ExperimentError::config(
+                "--report-only",
+                "writes the whole report: not with --methods, --seeds or --eval-only",
+            ));
+        }
         if let Some(t) = self.eval_threads
             && !(1..=tacl_sim::MAX_THREADS).contains(&t)
         {
@@ -109,7 +119,10 @@ pub fn run_with(cfg: &ExperimentConfig, out: &Path, opts: &RunOptions) -> Result
         tacl_terrain::io::write_bytes_atomic(&out.join("experiment.toml"), text.as_bytes())?;
     }
     let runs = cfg.runs()?;
-    for r in runs.iter().filter(|r| opts.takes(r)) {
+    if opts.report_only {
+        whole_runs(&layout, &runs)?;
+    }
+    for r in runs.iter().filter(|r| opts.takes(r) && !opts.report_only) {
         if !opts.eval_only {
             train_run(cfg, &layout, r, opts.progress, &*comm)?;
         }
@@ -122,6 +135,30 @@ pub fn run_with(cfg: &ExperimentConfig, out: &Path, opts: &RunOptions) -> Result
         return Ok(None);
     }
     crate::report::write(cfg, &layout, &runs).map(Some)
+}
+
+/// Refuses a report from a folder that kept only its evaluations (the
+/// earliest committed studies): its wall times, curves and curriculum
+/// sections would come out empty rather than as they were.
+fn whole_runs(layout: &Layout, runs: &[RunSpec]) -> Result<()> {
+    for r in runs {
+        let dir = layout.run_dir(&r.name);
+        let mut need = vec!["config.toml", "metrics.jsonl"];
+        if r.method.is_tacl() {
+            need.push("curriculum");
+        }
+        if let Some(f) = need.iter().find(|f| !dir.join(f).exists()) {
+            return Err(ExperimentError::config(
+                "--report-only",
+                format!(
+                    "{} is missing: the report's wall times, curves and curriculum come from the \
+                     runs' files, and this folder does not keep them",
+                    dir.join(f).display()
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Whether every run of `opts` is trained and every checkpoint it evaluates

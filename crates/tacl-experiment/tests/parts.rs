@@ -1,7 +1,8 @@
 //! Parts of an experiment in separate calls: one method's runs alone (no
 //! report), a snapshot carried to another folder, the rest trained there and
 //! the report written; evaluations alone (`--eval-only`) rewrite what is
-//! missing, byte for byte.
+//! missing, byte for byte; the report alone (`--report-only`) is the same
+//! report.
 
 use tacl_experiment::{ExperimentConfig, RunOptions};
 use tacl_train::Method;
@@ -126,4 +127,35 @@ climb_trials_per_platform = 1
         v
     };
     assert_eq!(strip(&again), strip(&bytes));
+
+    // The report alone, from the folder as it is: the same report.
+    let report = std::fs::read_to_string(snap.join("report.md")).unwrap();
+    std::fs::remove_file(snap.join("report.md")).unwrap();
+    let report_only = RunOptions {
+        report_only: true,
+        ..Default::default()
+    };
+    assert!(
+        tacl_experiment::run_with(&cfg, &snap, &report_only)
+            .unwrap()
+            .is_some()
+    );
+    assert_eq!(
+        std::fs::read_to_string(snap.join("report.md")).unwrap(),
+        report
+    );
+    // Not from a folder without the runs' files, and not for some runs.
+    std::fs::remove_file(snap.join("runs/tacl-seed1/metrics.jsonl")).unwrap();
+    let e = tacl_experiment::run_with(&cfg, &snap, &report_only).unwrap_err();
+    assert!(
+        e.to_string().contains("--report-only") && e.to_string().contains("metrics.jsonl"),
+        "{e}"
+    );
+    let some = RunOptions {
+        report_only: true,
+        seeds: Some(vec![1]),
+        ..Default::default()
+    };
+    let e = tacl_experiment::run_with(&cfg, &snap, &some).unwrap_err();
+    assert!(e.to_string().contains("--seeds"), "{e}");
 }

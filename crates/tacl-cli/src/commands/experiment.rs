@@ -33,6 +33,10 @@ pub struct ExperimentArgs {
     /// is trained and evaluated.
     #[arg(long)]
     pub watch: Option<f64>,
+    /// Train and evaluate nothing: write the report (figures, summary.json)
+    /// from the folder as it is, e.g. a committed study redrawn by a newer build.
+    #[arg(long)]
+    pub report_only: bool,
     /// Threads of the evaluations (default: each run's runner.num_threads).
     #[arg(long)]
     pub eval_threads: Option<usize>,
@@ -53,9 +57,11 @@ pub fn run(a: &ExperimentArgs) -> Result<()> {
              (build with `make build-mpi`)"
         );
     }
-    if comm.size() > 1 && (a.snapshot.is_some() || a.watch.is_some() || a.eval_only) {
+    if comm.size() > 1
+        && (a.snapshot.is_some() || a.watch.is_some() || a.eval_only || a.report_only)
+    {
         bail!(
-            "--snapshot, --watch and --eval-only run in one process (without mpirun): only \
+            "--snapshot, --watch, --eval-only and --report-only run in one process (without mpirun): only \
              training is split over MPI ranks"
         );
     }
@@ -101,6 +107,7 @@ pub fn run(a: &ExperimentArgs) -> Result<()> {
             .transpose()?,
         seeds: a.seeds.clone(),
         eval_only: a.eval_only,
+        report_only: a.report_only,
         eval_threads: a.eval_threads,
         progress: true,
     };

@@ -43,7 +43,7 @@ pub(crate) fn headline(ctx: &Ctx, md: &mut String) -> Result<Summary> {
             }
             let refs: Vec<&EvalReport> = finals.iter().collect();
             let rate = pooled(&refs);
-            let wall: f64 = ctx
+            let walls: Vec<f64> = ctx
                 .runs_of(m)
                 .filter_map(|r| {
                     tacl_train::checkpoint::Checkpoints::new(&layout.run_dir(&r.name))
@@ -51,14 +51,17 @@ pub(crate) fn headline(ctx: &Ctx, md: &mut String) -> Result<Summary> {
                         .and_then(|(_, d)| tacl_train::checkpoint::Checkpoints::read_state(&d).ok())
                 })
                 .map(|s| s.wall_s)
-                .sum();
+                .collect();
+            // No checkpoint left (a folder that kept only its evaluations):
+            // unknown, not 0 s.
+            let wall = walls.iter().fold(0.0, |a, w| a + w);
+            let wall_text = if walls.is_empty() {
+                "-".to_string()
+            } else {
+                format!("{wall:.0} s")
+            };
             let steps = finals.iter().map(|f| f.env_steps).max().unwrap_or(0);
-            let _ = writeln!(
-                md,
-                "| {m} | {p} | {} | {steps} | {:.0} s |",
-                pct(&rate),
-                wall
-            );
+            let _ = writeln!(md, "| {m} | {p} | {} | {steps} | {wall_text} |", pct(&rate));
             let ms = MethodSummary {
                 success: rate.rate,
                 ci_low: rate.ci_low,
