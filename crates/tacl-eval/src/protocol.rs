@@ -109,6 +109,12 @@ pub struct ProtocolConfig {
     pub approach_distance_m: f32,
     /// random-feasible: trajectories (paper 1000). Range [1, 100000].
     pub random_trials: usize,
+    /// Every protocol: a trial's time limit, s, the same for every run
+    /// evaluated (runs trained with other episode lengths, such as a variant
+    /// with longer tasks, are then compared on equal terms). Unset, each
+    /// run's own `env.episode.episode_length_s`. Range (0, 3600].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub episode_length_s: Option<f64>,
 }
 
 impl Default for ProtocolConfig {
@@ -126,6 +132,7 @@ impl Default for ProtocolConfig {
             approach_platform_side_m: 1.6,
             approach_distance_m: 1.8,
             random_trials: 1000,
+            episode_length_s: None,
         }
     }
 }
@@ -153,6 +160,14 @@ impl ProtocolConfig {
         count("approach_directions", self.approach_directions, 360)?;
         count("approach_trials", self.approach_trials, 10_000)?;
         count("random_trials", self.random_trials, 100_000)?;
+        if let Some(t) = self.episode_length_s
+            && !(t > 0.0 && t <= 3600.0)
+        {
+            return Err(EvalError::config(
+                "episode_length_s",
+                format!("{t} is out of range; the range is (0, 3600] s"),
+            ));
+        }
         let [a, b] = self.climb_ground_distance_m;
         if !(a > 0.0 && b >= a && b <= 3.0) {
             return Err(EvalError::config(

@@ -58,9 +58,15 @@ fn logs(dir: &Path) -> Vec<serde_json::Value> {
 
 /// An evaluation's outcome without its timings.
 fn outcome(dir: &Path) -> serde_json::Value {
+    outcome_within(dir, None)
+}
+
+/// The same, with the protocol's trial time limit `episode_length_s`.
+fn outcome_within(dir: &Path, episode_length_s: Option<f64>) -> serde_json::Value {
     let opts = EvalOptions {
         protocol: ProtocolConfig {
             random_trials: 8,
+            episode_length_s,
             ..Default::default()
         },
         num_envs: 8,
@@ -119,6 +125,22 @@ fn a_run_with_its_own_robot_trains_resumes_and_evaluates_with_it() {
     // Evaluation uses the run's robot: it runs with the run's copy, and a
     // copy that no longer compiles is named.
     assert_eq!(outcome(&full)["success"]["trials"], 8);
+    // The protocol's time limit replaces the run's episode length (0.4 s):
+    // the same limit, the same outcome; 20 s, the segments run to their own
+    // limits instead of the episode's end.
+    assert_eq!(outcome_within(&full, Some(0.4)), outcome(&full));
+    let long = outcome_within(&full, Some(20.0));
+    assert_ne!(
+        long["segment_ends"],
+        outcome(&full)["segment_ends"],
+        "{long}"
+    );
+    let mut bad = EvalOptions::default();
+    bad.protocol.episode_length_s = Some(0.0);
+    let Err(e) = evaluate(&full, None, Protocol::RandomFeasible, &bad) else {
+        panic!("a zero time limit must be refused");
+    };
+    assert!(e.to_string().contains("episode_length_s"), "{e}");
     std::fs::write(full.join("robot.xml"), "<mujoco><worldbody>").unwrap();
     let opts = EvalOptions {
         num_envs: 8,

@@ -51,6 +51,8 @@ pub struct Replay {
     /// How the overlay names trial k: "<what> k".
     pub(crate) what: String,
     seed: u64,
+    /// The protocol's time limit of a trial, where it sets one.
+    episode_length_s: Option<f64>,
 }
 
 impl Replay {
@@ -118,6 +120,7 @@ impl Replay {
             trials,
             what,
             seed,
+            episode_length_s: protocol_config.episode_length_s,
         })
     }
 
@@ -156,6 +159,13 @@ impl Replay {
         self.run.config.effective_env().policy_dt_s()
     }
 
+    /// A trial's time limit, s: the protocol's where it sets one, else the
+    /// run's episode length.
+    pub fn episode_length_s(&self) -> f64 {
+        self.episode_length_s
+            .unwrap_or(self.run.config.env.episode.episode_length_s)
+    }
+
     /// How the overlay names a trial ("<protocol> trial", "<file> trajectory").
     pub fn what(&self) -> &str {
         &self.what
@@ -189,6 +199,7 @@ impl Replay {
         let trial = self.trial(k)?;
         let mut cfg = self.run.config.effective_env();
         cfg.episode.init_at_random_episode_length = false;
+        cfg.episode.episode_length_s = self.episode_length_s();
         let robot = self.run.config.robot_spec()?;
         let mut env = VecEnv::new(cfg, &robot, self.map.clone(), 1, 1, self.seed)?;
         let mut source = OneTrial(trial.waypoints_m.clone());

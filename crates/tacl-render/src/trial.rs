@@ -110,7 +110,7 @@ impl Replay {
         let cfg = self.run.config.effective_env();
         let dt_s = cfg.policy_dt_s();
         let every = ((1.0 / dt_s) / a.fps).round().max(1.0) as u64;
-        let max_steps = (cfg.episode.episode_length_s / dt_s).ceil() as u64;
+        let max_steps = (self.episode_length_s() / dt_s).ceil() as u64;
         let robot = self.run.config.robot_spec()?;
         let (model, layout) = crate::shaded_model(&robot, &self.map)?;
         let model = Arc::new(model);
