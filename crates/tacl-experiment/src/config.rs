@@ -63,6 +63,12 @@ pub struct ExperimentConfig {
     /// protocol at the first seed's last checkpoint, `figures/videos/`).
     /// Without the rendering libraries the report says so and goes on.
     pub videos: bool,
+    /// The height range, m, above which a segment of a task set counts as
+    /// crossing an obstacle in the report's arms table. The default suits
+    /// smooth ground (map-a); on map-hcl the roughness alone spans up to
+    /// 0.12 m (amplitude 0.06 m either way), so its studies set more.
+    /// Range (0, 2] m.
+    pub obstacle_crossing_m: f32,
     /// A training configuration file the runs start from (relative to the
     /// experiment file); `[train]` then overrides its fields.
     pub base_config: Option<PathBuf>,
@@ -90,6 +96,7 @@ impl Default for ExperimentConfig {
             eval_seed: 1,
             protocol: ProtocolConfig::default(),
             videos: true,
+            obstacle_crossing_m: tacl_eval::eval::FLAT_CROSSING_M,
             base_config: None,
             train: toml::Table::new(),
         }
@@ -323,6 +330,15 @@ impl ExperimentConfig {
                 format!(
                     "{} is out of range; the range is [1, 65536]",
                     self.eval_envs
+                ),
+            ));
+        }
+        if !(self.obstacle_crossing_m > 0.0 && self.obstacle_crossing_m <= 2.0) {
+            return Err(ExperimentError::config(
+                "obstacle_crossing_m",
+                format!(
+                    "{} is out of range; the range is (0, 2] m",
+                    self.obstacle_crossing_m
                 ),
             ));
         }

@@ -282,6 +282,7 @@ eval_every_iterations = 2
 protocols = ["hcl-max", "hcl-levels"]
 headline = "hcl-max"
 eval_envs = 16
+obstacle_crossing_m = 0.15
 [[variants]]
 name = "hcl-tol3"
 method = "hcl"
@@ -357,6 +358,7 @@ border_m = 1.0"#
         .find(|l| l.starts_with("| hcl-tol3 | ") && l.contains("(n=8) |"))
         .unwrap_or_else(|| panic!("no arms table: {report}"));
     assert!(report.contains("## Arms side by side"), "{report}");
+    assert!(report.contains("crossing at least 0.15 m"), "{report}");
     assert!(glance.ends_with(" % | - | - | - |"), "{glance}");
     assert_eq!(s.by_protocol["hcl-levels"]["hcl-tol3"].trials, 4 * 2);
     let e: tacl_eval::eval::EvalReport = serde_json::from_slice(
@@ -429,6 +431,11 @@ fn bad_experiment_files_name_the_field() {
     );
     let e = ExperimentConfig::parse("checkpoint_every_iterations = 0", d).unwrap_err();
     assert!(e.to_string().contains("[1, 10^6]"), "{e}");
+    let e = ExperimentConfig::parse("obstacle_crossing_m = 0.0", d).unwrap_err();
+    assert!(
+        e.to_string().contains("obstacle_crossing_m") && e.to_string().contains("(0, 2] m"),
+        "{e}"
+    );
     let e = ExperimentConfig::parse("env_steps = 0", d).unwrap_err();
     assert!(e.to_string().contains("env_steps"), "{e}");
     let e = ExperimentConfig::parse("headline = \"approach\"", d).unwrap_err();

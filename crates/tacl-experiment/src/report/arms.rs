@@ -6,7 +6,6 @@
 use std::fmt::Write as _;
 
 use tacl_curriculum::records::UpdateRecord;
-use tacl_eval::eval::FLAT_CROSSING_M;
 use tacl_eval::{EvalReport, Protocol};
 
 use super::Ctx;
@@ -15,8 +14,9 @@ use super::common::{pct, pooled};
 use crate::Result;
 use crate::layout::read_evals;
 
-/// The share of a run's last task set's segments that cross at least
-/// [`FLAT_CROSSING_M`] of height range; `None` without curriculum records.
+/// The share of a run's last task set's segments that cross at least the
+/// experiment's `obstacle_crossing_m` of height range; `None` without
+/// curriculum records.
 fn obstacle_share(ctx: &Ctx, run: &crate::config::RunSpec) -> Result<Option<f64>> {
     let Some(last) = UpdateRecord::read_all(&ctx.layout.run_dir(&run.name)).pop() else {
         return Ok(None);
@@ -26,7 +26,7 @@ fn obstacle_share(ctx: &Ctx, run: &crate::config::RunSpec) -> Result<Option<f64>
     for t in &last.trajectories {
         for w in t.waypoints_m.windows(2) {
             all += 1;
-            obstacle += usize::from(map.range_along_m(w[0], w[1]) >= FLAT_CROSSING_M);
+            obstacle += usize::from(map.range_along_m(w[0], w[1]) >= ctx.cfg.obstacle_crossing_m);
         }
     }
     Ok((all > 0).then(|| obstacle as f64 / all as f64))
@@ -46,12 +46,13 @@ pub(crate) fn section(ctx: &Ctx, md: &mut String) -> Result<()> {
         return Ok(());
     }
     let h = ctx.cfg.headline();
+    let crossing_m = ctx.cfg.obstacle_crossing_m;
     let _ = writeln!(
         md,
         "## Arms side by side\n\n\
          At each run's last checkpoint: {h} success (seeds pooled) and waypoint completion \
          (trial-weighted); the share of the last task set's segments crossing at least \
-         {FLAT_CROSSING_M} m of height range (obstacle segments); the in-loop evaluator's \
+         {crossing_m} m of height range (obstacle segments, `obstacle_crossing_m`); the in-loop evaluator's \
          held-out accuracy, mean over the refits; the evaluator's accuracy on the labelled \
          segments of the random-feasible trials (when evaluated). Means over seeds.\n\n\
          | arm | {h} success | {h} completion | obstacle segments | in-loop accuracy | evaluator accuracy |\n\
