@@ -3,7 +3,7 @@
 
 JSON (and JSON lines) are compared as values without the keys that hold a
 time or a rate (wall_s, seconds, *_seconds, *_per_s, collect_s, learn_s);
-text files with every "<number> s" and "<number> steps/s" masked; everything
+text files with every "<number> s", "<number> steps/s" and "ETA h:mm:ss" masked; everything
 else byte for byte. Prints one line per file and a verdict; exit 1 on any
 difference."""
 import json
@@ -30,6 +30,7 @@ def strip(v):
 MASKS = [
     (re.compile(r"-?[0-9][0-9.]* s\b"), "<t> s"),
     (re.compile(r"[0-9][0-9.]* steps/s"), "<r> steps/s"),
+    (re.compile(r"ETA [0-9]+:[0-9]{2}:[0-9]{2}"), "ETA <t>"),
 ]
 
 

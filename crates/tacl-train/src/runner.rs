@@ -385,9 +385,17 @@ fn report_progress(
                 .map_or("-".into(), |c| format!("{c:.2}")),
         ));
     } else if it.is_multiple_of(10) {
+        // The run's mean pace so far (curriculum updates included).
+        let eta_s = state.wall_s / it.max(1) as f64 * r.max_iterations.saturating_sub(it) as f64;
+        let eta = eta_s.round() as u64;
         eprintln!(
-            "iteration {it}/{}  {steps_per_s:.0} steps/s  completion {completion}  wall {:.0} s",
-            r.max_iterations, state.wall_s
+            "iteration {it}/{}  {steps_per_s:.0} steps/s  completion {completion}  wall {:.0} s  \
+             ETA {}:{:02}:{:02}",
+            r.max_iterations,
+            state.wall_s,
+            eta / 3600,
+            eta / 60 % 60,
+            eta % 60
         );
     }
 }
