@@ -317,10 +317,7 @@ pub fn evaluate_policy(
         seed: opts.seed,
         robot: run.config.robot_spec()?,
     };
-    let mut env_cfg = run.config.effective_env();
-    if let Some(t) = opts.protocol.episode_length_s {
-        env_cfg.episode.episode_length_s = t;
-    }
+    let env_cfg = opts.protocol.trial_env(run.config.effective_env());
     let (outcomes, segments) =
         run_trials(policy, &env_cfg, map.clone(), &trials, &rc, bar.as_ref())?;
     let segment_ends = SegmentEnds::count(&segments, |_| true);

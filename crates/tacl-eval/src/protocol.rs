@@ -138,6 +138,15 @@ impl Default for ProtocolConfig {
 }
 
 impl ProtocolConfig {
+    /// The environment a run's trials run in: the run's own (`env`), with
+    /// this protocol's trial time limit where it sets one.
+    pub fn trial_env(&self, mut env: tacl_sim::EnvConfig) -> tacl_sim::EnvConfig {
+        if let Some(t) = self.episode_length_s {
+            env.episode.episode_length_s = t;
+        }
+        env
+    }
+
     /// Checks every field against its range.
     pub fn validate(&self) -> Result<()> {
         let count = |field: &str, v: usize, hi: usize| {

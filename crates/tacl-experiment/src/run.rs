@@ -119,10 +119,13 @@ pub fn run_with(cfg: &ExperimentConfig, out: &Path, opts: &RunOptions) -> Result
         tacl_terrain::io::write_bytes_atomic(&out.join("experiment.toml"), text.as_bytes())?;
     }
     let runs = cfg.runs()?;
-    if opts.report_only {
+    let parts: &[RunSpec] = if opts.report_only {
         whole_runs(&layout, &runs)?;
-    }
-    for r in runs.iter().filter(|r| opts.takes(r) && !opts.report_only) {
+        &[]
+    } else {
+        &runs
+    };
+    for r in parts.iter().filter(|r| opts.takes(r)) {
         if !opts.eval_only {
             train_run(cfg, &layout, r, opts.progress, &*comm)?;
         }

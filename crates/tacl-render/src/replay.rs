@@ -51,8 +51,9 @@ pub struct Replay {
     /// How the overlay names trial k: "<what> k".
     pub(crate) what: String,
     seed: u64,
-    /// The protocol's time limit of a trial, where it sets one.
-    episode_length_s: Option<f64>,
+    /// The environment of the trials (the run's, with the protocol's time
+    /// limit).
+    pub(crate) env: tacl_sim::EnvConfig,
 }
 
 impl Replay {
@@ -112,6 +113,7 @@ impl Replay {
                 (terrain.map.clone(), trials, format!("{name} trajectory"))
             }
         };
+        let env = protocol_config.trial_env(run.config.effective_env());
         Ok(Self {
             run,
             student,
@@ -120,7 +122,7 @@ impl Replay {
             trials,
             what,
             seed,
-            episode_length_s: protocol_config.episode_length_s,
+            env,
         })
     }
 
@@ -156,14 +158,7 @@ impl Replay {
 
     /// Seconds of one policy step.
     pub fn policy_dt_s(&self) -> f64 {
-        self.run.config.effective_env().policy_dt_s()
-    }
-
-    /// A trial's time limit, s: the protocol's where it sets one, else the
-    /// run's episode length.
-    pub fn episode_length_s(&self) -> f64 {
-        self.episode_length_s
-            .unwrap_or(self.run.config.env.episode.episode_length_s)
+        self.env.policy_dt_s()
     }
 
     /// How the overlay names a trial ("<protocol> trial", "<file> trajectory").
@@ -197,9 +192,8 @@ impl Replay {
         ) -> Result<()>,
     ) -> Result<EpisodeInfo> {
         let trial = self.trial(k)?;
-        let mut cfg = self.run.config.effective_env();
+        let mut cfg = self.env.clone();
         cfg.episode.init_at_random_episode_length = false;
-        cfg.episode.episode_length_s = self.episode_length_s();
         let robot = self.run.config.robot_spec()?;
         let mut env = VecEnv::new(cfg, &robot, self.map.clone(), 1, 1, self.seed)?;
         let mut source = OneTrial(trial.waypoints_m.clone());

@@ -107,10 +107,10 @@ impl Replay {
     pub fn render(&self, k: usize, a: &TrialVideo) -> Result<Rendered> {
         check_output(a)?;
         let trial = self.trial(k)?;
-        let cfg = self.run.config.effective_env();
+        let cfg = &self.env;
         let dt_s = cfg.policy_dt_s();
         let every = ((1.0 / dt_s) / a.fps).round().max(1.0) as u64;
-        let max_steps = (self.episode_length_s() / dt_s).ceil() as u64;
+        let max_steps = (cfg.episode.episode_length_s / dt_s).ceil() as u64;
         let robot = self.run.config.robot_spec()?;
         let (model, layout) = crate::shaded_model(&robot, &self.map)?;
         let model = Arc::new(model);
