@@ -157,7 +157,11 @@ pub fn build_trials(
             (Arc::new(m.map), t)
         }
         Protocol::RandomFeasible => {
-            let mut s = terrain.random_feasible(cfg)?;
+            let mut cfg = cfg.clone();
+            if let Some(n) = pc.random_waypoints {
+                cfg.tasks.sampler.num_waypoints = n;
+            }
+            let mut s = terrain.random_feasible(&cfg)?;
             let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
             let mut t = Vec::with_capacity(pc.random_trials);
             for _ in 0..pc.random_trials {

@@ -109,6 +109,12 @@ pub struct ProtocolConfig {
     pub approach_distance_m: f32,
     /// random-feasible: trajectories (paper 1000). Range [1, 100000].
     pub random_trials: usize,
+    /// random-feasible: waypoints of a trajectory, the same for every run
+    /// evaluated (a variant trained on longer tasks is then tried on the
+    /// others' trajectories). Unset, each run's own
+    /// `tasks.sampler.num_waypoints`. Range [2, 64].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub random_waypoints: Option<usize>,
     /// Every protocol: a trial's time limit, s, the same for every run
     /// evaluated (runs trained with other episode lengths, such as a variant
     /// with longer tasks, are then compared on equal terms). Unset, each
@@ -132,6 +138,7 @@ impl Default for ProtocolConfig {
             approach_platform_side_m: 1.6,
             approach_distance_m: 1.8,
             random_trials: 1000,
+            random_waypoints: None,
             episode_length_s: None,
         }
     }
@@ -169,6 +176,14 @@ impl ProtocolConfig {
         count("approach_directions", self.approach_directions, 360)?;
         count("approach_trials", self.approach_trials, 10_000)?;
         count("random_trials", self.random_trials, 100_000)?;
+        if let Some(n) = self.random_waypoints
+            && !(2..=64).contains(&n)
+        {
+            return Err(EvalError::config(
+                "random_waypoints",
+                format!("{n} is out of range; the range is [2, 64]"),
+            ));
+        }
         if let Some(t) = self.episode_length_s
             && !(t > 0.0 && t <= 3600.0)
         {

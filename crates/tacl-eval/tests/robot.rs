@@ -135,6 +135,27 @@ fn a_run_with_its_own_robot_trains_resumes_and_evaluates_with_it() {
         outcome(&full)["segment_ends"],
         "{long}"
     );
+    // random-feasible trajectories have the run's waypoint count (3), or
+    // the protocol's where it sets one.
+    let run = tacl_train::export::load_run(&full, None).unwrap();
+    let terrain = tacl_train::terrain::load_terrain(&run.config).unwrap();
+    for (set, want) in [(None, 3), (Some(5), 5)] {
+        let mut opts = EvalOptions::default();
+        opts.protocol.random_trials = 4;
+        opts.protocol.random_waypoints = set;
+        let (_, trials) =
+            tacl_eval::eval::build_trials(Protocol::RandomFeasible, &run, &terrain, &opts).unwrap();
+        assert!(
+            trials.iter().all(|t| t.waypoints_m.len() == want),
+            "{set:?}"
+        );
+    }
+    let mut bad = EvalOptions::default();
+    bad.protocol.random_waypoints = Some(1);
+    let Err(e) = evaluate(&full, None, Protocol::RandomFeasible, &bad) else {
+        panic!("one waypoint must be refused");
+    };
+    assert!(e.to_string().contains("random_waypoints"), "{e}");
     let mut bad = EvalOptions::default();
     bad.protocol.episode_length_s = Some(0.0);
     let Err(e) = evaluate(&full, None, Protocol::RandomFeasible, &bad) else {

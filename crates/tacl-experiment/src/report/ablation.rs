@@ -13,7 +13,7 @@ use tacl_eval::{EvalReport, Protocol, Rate};
 use tacl_plot::Series;
 use tacl_train::Method;
 
-use super::common::{chart, pct, pooled};
+use super::common::{chart, mean, pct, pooled};
 use super::{AblationSummary, Ctx};
 use crate::Result;
 use crate::config::{Arm, RunSpec};
@@ -37,10 +37,6 @@ fn paper_order(arms: &[Arm]) -> Vec<Arm> {
     let rest: Vec<Arm> = arms.iter().filter(|a| !v.contains(a)).cloned().collect();
     v.extend(rest);
     v
-}
-
-fn mean(v: &[f64]) -> Option<f64> {
-    (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
 }
 
 fn opt(v: Option<f64>, digits: usize) -> String {

@@ -10,7 +10,7 @@ use tacl_eval::{EvalReport, Protocol};
 
 use super::Ctx;
 use super::ablation::in_loop;
-use super::common::{pct, pooled};
+use super::common::{mean, pct, pooled};
 use crate::Result;
 use crate::layout::read_evals;
 
@@ -32,12 +32,9 @@ fn obstacle_share(ctx: &Ctx, run: &crate::config::RunSpec) -> Result<Option<f64>
     Ok((all > 0).then(|| obstacle as f64 / all as f64))
 }
 
-fn mean(v: &[f64]) -> String {
-    if v.is_empty() {
-        "-".into()
-    } else {
-        format!("{:.1} %", 100.0 * v.iter().sum::<f64>() / v.len() as f64)
-    }
+/// The mean of `v` as a percentage, `-` when it is empty.
+fn mean_pct(v: &[f64]) -> String {
+    mean(v).map_or_else(|| "-".into(), |m| format!("{:.1} %", 100.0 * m))
 }
 
 /// Writes the table (nothing without variants).
@@ -98,9 +95,9 @@ pub(crate) fn section(ctx: &Ctx, md: &mut String) -> Result<()> {
             } else {
                 format!("{:.1} %", 100.0 * completion)
             },
-            mean(&shares),
-            mean(&in_loop_acc),
-            mean(&trial_acc)
+            mean_pct(&shares),
+            mean_pct(&in_loop_acc),
+            mean_pct(&trial_acc)
         );
     }
     let _ = writeln!(md);
