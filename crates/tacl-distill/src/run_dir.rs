@@ -8,7 +8,6 @@ use std::fs;
 use std::path::{Path, PathBuf};
 
 use tacl_train::checkpoint::{Checkpoints, folder_name};
-use tacl_train::config::RUN_ROBOT_FILE;
 use tacl_train::error::{Result, TrainError};
 use tacl_train::export::{LoadedRun, load_run};
 
@@ -101,12 +100,8 @@ pub fn prepare(cfg: Option<&DistillConfig>, out: &Path, resume: bool) -> Result<
 fn copy_teacher(src: &Path, loaded: &LoadedRun, dst: &Path) -> Result<()> {
     let ckpt = dst.join("checkpoints").join(folder_name(loaded.iteration));
     fs::create_dir_all(&ckpt).map_err(|e| TrainError::io(&ckpt, e))?;
-    for f in ["config.toml", RUN_ROBOT_FILE] {
-        let p = src.join(f);
-        if p.is_file() {
-            fs::copy(&p, dst.join(f)).map_err(|e| TrainError::io(&p, e))?;
-        }
-    }
+    // Rewritten, not copied: its paths are relative to its folder.
+    tacl_train::run_dir::copy_config(src, dst)?;
     copy_tree(&loaded.checkpoint, &ckpt, &["optimizer.safetensors"])
 }
 

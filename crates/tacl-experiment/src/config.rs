@@ -152,22 +152,29 @@ fn merge(base: &mut toml::Table, over: &toml::Table) {
     }
 }
 
+/// The file paths of a training configuration table.
+const PATH_KEYS: [(&str, &str); 4] = [
+    ("runner", "init_policy"),
+    ("map", "dir"),
+    ("tasks", "file"),
+    ("robot", "mjcf"),
+];
+
+/// Applies `f` to each file path of a training configuration table.
+fn map_paths(train: &mut toml::Table, f: impl Fn(&Path) -> PathBuf) {
+    for (table, key) in PATH_KEYS {
+        if let Some(toml::Value::Table(t)) = train.get_mut(table)
+            && let Some(toml::Value::String(p)) = t.get_mut(key)
+        {
+            *p = f(Path::new(p.as_str())).display().to_string();
+        }
+    }
+}
+
 /// Makes the file paths of a training configuration table (`init_policy`,
 /// `map.dir`, `tasks.file`, `robot.mjcf`) absolute, relative ones taken from `base_dir`.
 fn resolve_paths(train: &mut toml::Table, base_dir: &Path) {
-    for (table, key) in [
-        ("runner", "init_policy"),
-        ("map", "dir"),
-        ("tasks", "file"),
-        ("robot", "mjcf"),
-    ] {
-        if let Some(toml::Value::Table(t)) = train.get_mut(table)
-            && let Some(toml::Value::String(p)) = t.get_mut(key)
-            && Path::new(p.as_str()).is_relative()
-        {
-            *p = base_dir.join(p.as_str()).display().to_string();
-        }
-    }
+    map_paths(train, |p| base_dir.join(p));
 }
 
 /// One training run of an experiment.
@@ -216,6 +223,23 @@ impl ExperimentConfig {
         }
         cfg.validate()?;
         Ok(cfg)
+    }
+
+    /// This experiment with its file paths (`base_config`, and those of
+    /// `[train]` and the variants) relative to `dir`, the folder its
+    /// `experiment.toml` is written in: a study folder committed inside a
+    /// repository reads back the same from any clone.
+    pub fn with_paths_relative_to(&self, dir: &Path) -> Self {
+        let rel = |p: &Path| tacl_train::paths::relative_to(p, dir);
+        let mut c = self.clone();
+        if let Some(b) = &mut c.base_config {
+            *b = rel(b);
+        }
+        map_paths(&mut c.train, rel);
+        for v in &mut c.variants {
+            map_paths(&mut v.train, rel);
+        }
+        c
     }
 
     /// Checks every field.

@@ -115,7 +115,8 @@ pub fn run_with(cfg: &ExperimentConfig, out: &Path, opts: &RunOptions) -> Result
     };
     if comm.is_root() {
         std::fs::create_dir_all(out).map_err(|e| ExperimentError::io(out, e))?;
-        let text = toml::to_string(cfg).map_err(|e| ExperimentError::io(out, e))?;
+        let text = toml::to_string(&cfg.with_paths_relative_to(out))
+            .map_err(|e| ExperimentError::io(out, e))?;
         tacl_terrain::io::write_bytes_atomic(&out.join("experiment.toml"), text.as_bytes())?;
     }
     let runs = cfg.runs()?;

@@ -1,7 +1,8 @@
 //! Carrying an unfinished experiment to the next machine: a copy of its
 //! folder with what resuming and the report need, and nothing else.
 //!
-//! Kept: `experiment.toml`, `evals/`, and for every run its `config.toml`,
+//! Kept: `experiment.toml`, `evals/`, and for every run its `config.toml`
+//! (both with their paths rewritten for the new place) and robot file,
 //! `metrics.jsonl`, `curriculum/`, the newest checkpoint and every checkpoint
 //! at `eval_every_iterations` that still lacks an evaluation. Dropped: `tb/`
 //! (a resumed run starts a new event file), the report and figures (rewritten),
@@ -38,7 +39,10 @@ pub fn snapshot(cfg: &ExperimentConfig, out: &Path, dst: &Path) -> Result<Vec<Sn
         std::fs::remove_dir_all(&tmp).map_err(|e| ExperimentError::io(&tmp, e))?;
     }
     std::fs::create_dir_all(&tmp).map_err(|e| ExperimentError::io(&tmp, e))?;
-    copy(&out.join("experiment.toml"), &tmp.join("experiment.toml"))?;
+    // Written for its new place: its paths are relative to its folder.
+    let text = toml::to_string(&cfg.with_paths_relative_to(&tmp))
+        .map_err(|e| ExperimentError::io(dst, e))?;
+    tacl_terrain::io::write_bytes_atomic(&tmp.join("experiment.toml"), text.as_bytes())?;
     copy(&out.join("evals"), &tmp.join("evals"))?;
     let mut kept = Vec::new();
     for r in cfg.runs()? {
@@ -49,7 +53,8 @@ pub fn snapshot(cfg: &ExperimentConfig, out: &Path, dst: &Path) -> Result<Vec<Sn
         let src = layout.run_dir(&r.name);
         let run_dst = tmp.join("runs").join(&r.name);
         std::fs::create_dir_all(&run_dst).map_err(|e| ExperimentError::io(&run_dst, e))?;
-        for f in ["config.toml", "metrics.jsonl", "curriculum"] {
+        tacl_train::run_dir::copy_config(&src, &run_dst)?;
+        for f in ["metrics.jsonl", "curriculum"] {
             copy(&src.join(f), &run_dst.join(f))?;
         }
         let mut its = Vec::new();

@@ -56,6 +56,9 @@ pub struct RobotConfig {
 /// The file name of a run's own copy of its robot.
 pub const RUN_ROBOT_FILE: &str = "robot.xml";
 
+/// The file name of a run's own copy of its initial policy.
+pub const RUN_INIT_POLICY_FILE: &str = "initial-policy.safetensors";
+
 /// Which height map to train on.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -137,8 +140,9 @@ pub struct RunnerConfig {
     /// Start a new run from these policy weights (a checkpoint's
     /// `policy.safetensors` of the same network shape; relative to the
     /// configuration file) instead of a random initialisation; the optimiser
-    /// starts afresh. Ignored on `--resume`. `tacl demo` starts from the flat
-    /// walking policy in assets/policies/.
+    /// starts afresh. Ignored on `--resume`. A new run keeps a copy in its
+    /// folder (`initial-policy.safetensors`), which its `config.toml` names.
+    /// `tacl demo` starts from the flat walking policy in assets/policies/.
     pub init_policy: Option<PathBuf>,
 }
 

@@ -32,6 +32,7 @@ pub mod export;
 pub mod logger;
 pub mod method;
 pub mod metrics;
+pub mod paths;
 pub mod policy;
 pub mod run_dir;
 pub mod runner;

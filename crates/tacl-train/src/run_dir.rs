@@ -4,7 +4,9 @@
 
 use std::path::Path;
 
-use crate::config::{RUN_ROBOT_FILE, TrainConfig};
+use std::path::PathBuf;
+
+use crate::config::{RUN_INIT_POLICY_FILE, RUN_ROBOT_FILE, TrainConfig};
 use crate::error::{Result, TrainError};
 
 /// Prepares the run folder: a new run needs a folder without a run in it,
@@ -21,8 +23,9 @@ pub fn prepare_run_dir(cfg: Option<&TrainConfig>, out: &Path, resume: bool) -> R
         }
         let run_cfg = TrainConfig::load(&saved)?;
         if let Some(c) = cfg {
-            let mut a = c.clone();
-            let mut b = run_cfg.clone();
+            // Paths compare as the files they name (`out/../x` is `x`).
+            let mut a = c.with_canonical_paths();
+            let mut b = run_cfg.with_canonical_paths();
             // Only the stopping rules and the display may change on a resume.
             a.runner.max_iterations = 0;
             b.runner.max_iterations = 0;
@@ -31,10 +34,13 @@ pub fn prepare_run_dir(cfg: Option<&TrainConfig>, out: &Path, resume: bool) -> R
             a.runner.max_env_steps = 0;
             b.runner.max_env_steps = 0;
             a.runner.progress = b.runner.progress;
-            // The robot is the run's copy: the same when the file given
-            // holds the same MJCF.
-            if same_robot(&a, &b) {
+            // The robot and the initial policy are the run's copies: the
+            // same when the files given hold the same bytes.
+            if same_bytes(&a.robot.mjcf, &b.robot.mjcf) {
                 a.robot = b.robot.clone();
+            }
+            if same_bytes(&a.runner.init_policy, &b.runner.init_policy) {
+                a.runner.init_policy = b.runner.init_policy.clone();
             }
             if a != b {
                 return Err(TrainError::Config {
@@ -63,27 +69,65 @@ pub fn prepare_run_dir(cfg: Option<&TrainConfig>, out: &Path, resume: bool) -> R
     }
     std::fs::create_dir_all(out).map_err(|e| TrainError::io(out, e))?;
     let mut run_cfg = cfg.clone();
-    let mut to_save = cfg.clone();
-    if let Some(p) = &cfg.robot.mjcf {
-        // The run's own copy, named relative to the saved configuration.
-        let mjcf = std::fs::read(p).map_err(|e| TrainError::io(p, e))?;
-        let copy = out.join(RUN_ROBOT_FILE);
-        tacl_terrain::io::write_bytes_atomic(&copy, &mjcf)?;
-        to_save.robot.mjcf = Some(RUN_ROBOT_FILE.into());
-        run_cfg.robot.mjcf = Some(std::path::absolute(&copy).unwrap_or(copy));
+    // The run's own copies of its robot and initial policy: evaluation,
+    // export and resumption need nothing outside the folder.
+    for (p, name) in [
+        (&mut run_cfg.robot.mjcf, RUN_ROBOT_FILE),
+        (&mut run_cfg.runner.init_policy, RUN_INIT_POLICY_FILE),
+    ] {
+        if let Some(p) = p {
+            *p = copy_into(p, out, name)?;
+        }
     }
-    let text = toml::to_string(&to_save).map_err(|e| TrainError::io(&saved, e))?;
+    write_config(&run_cfg, out)?;
+    Ok(run_cfg)
+}
+
+/// Writes `cfg` as `dir`'s `config.toml`, its paths relative to `dir`: a run
+/// folder committed inside a repository names the same files from any clone.
+pub fn write_config(cfg: &TrainConfig, dir: &Path) -> Result<()> {
+    let saved = dir.join("config.toml");
+    let text =
+        toml::to_string(&cfg.with_paths_relative_to(dir)).map_err(|e| TrainError::io(&saved, e))?;
     tacl_terrain::io::write_bytes_atomic(
         &saved,
         format!("# Effective configuration of this run (every field, defaults included).\n{text}")
             .as_bytes(),
     )?;
-    Ok(run_cfg)
+    Ok(())
 }
 
-/// Whether two configurations name robots with the same MJCF text.
-fn same_robot(a: &TrainConfig, b: &TrainConfig) -> bool {
-    match (&a.robot.mjcf, &b.robot.mjcf) {
+/// Copies the file `from` into the folder `dir` as `name`; returns the
+/// copy's absolute path.
+fn copy_into(from: &Path, dir: &Path, name: &str) -> Result<PathBuf> {
+    let bytes = std::fs::read(from).map_err(|e| TrainError::io(from, e))?;
+    let copy = dir.join(name);
+    tacl_terrain::io::write_bytes_atomic(&copy, &bytes)?;
+    Ok(std::path::absolute(&copy).unwrap_or(copy))
+}
+
+/// Copies a run's configuration and its own files (robot, initial policy)
+/// from the run folder `src` into the folder `dst`, its paths rewritten for
+/// the new place.
+pub fn copy_config(src: &Path, dst: &Path) -> Result<()> {
+    let mut cfg = TrainConfig::load(&src.join("config.toml"))?;
+    std::fs::create_dir_all(dst).map_err(|e| TrainError::io(dst, e))?;
+    for (p, name) in [
+        (&mut cfg.robot.mjcf, RUN_ROBOT_FILE),
+        (&mut cfg.runner.init_policy, RUN_INIT_POLICY_FILE),
+    ] {
+        // The copy gets its own (also when the run named a file elsewhere,
+        // as runs started before runs kept their initial policy did).
+        if let Some(p) = p {
+            *p = copy_into(p, dst, name)?;
+        }
+    }
+    write_config(&cfg, dst)
+}
+
+/// Whether two paths both name files with the same bytes (or both none).
+fn same_bytes(a: &Option<PathBuf>, b: &Option<PathBuf>) -> bool {
+    match (a, b) {
         (None, None) => true,
         (Some(x), Some(y)) => match (std::fs::read(x), std::fs::read(y)) {
             (Ok(x), Ok(y)) => x == y,

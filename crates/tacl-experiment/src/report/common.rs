@@ -11,12 +11,12 @@ use tacl_eval::{EvalReport, Rate};
 use crate::Result;
 use tacl_plot::{LineChart, Series, line_chart};
 
-/// A rate as `12.3 % [4.5, 6.7] (n=89)`.
 /// The mean of `v`; `None` when it is empty.
 pub(crate) fn mean(v: &[f64]) -> Option<f64> {
     (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
 }
 
+/// A rate as `12.3 % [4.5, 6.7] (n=89)`.
 pub(crate) fn pct(r: &Rate) -> String {
     format!(
         "{:.1} % [{:.1}, {:.1}] (n={})",

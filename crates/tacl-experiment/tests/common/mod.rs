@@ -36,6 +36,10 @@ update_every_iterations = 2
 min_update_gap_iterations = 1
 min_labels_per_class = 1
 eval_fraction = 0.5
+# Half the balanced labels held out: with the default tenth, a tiny run's
+# few labels (how few depends on the machine's floating point) could leave
+# no held-out accuracy to report.
+holdout_fraction = 0.5
 queue_size = 256
 [train.curriculum.model]
 epochs = 1
