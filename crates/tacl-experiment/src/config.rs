@@ -242,6 +242,15 @@ impl ExperimentConfig {
         c
     }
 
+    /// Writes `dir/experiment.toml`, its paths relative to `dir`.
+    pub fn write_to(&self, dir: &Path) -> Result<()> {
+        let file = dir.join("experiment.toml");
+        let text = toml::to_string(&self.with_paths_relative_to(dir))
+            .map_err(|e| ExperimentError::io(&file, e))?;
+        tacl_terrain::io::write_bytes_atomic(&file, text.as_bytes())?;
+        Ok(())
+    }
+
     /// Checks every field.
     pub fn validate(&self) -> Result<()> {
         if self.methods.is_empty() && self.variants.is_empty() {

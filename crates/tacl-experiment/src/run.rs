@@ -115,9 +115,7 @@ pub fn run_with(cfg: &ExperimentConfig, out: &Path, opts: &RunOptions) -> Result
     };
     if comm.is_root() {
         std::fs::create_dir_all(out).map_err(|e| ExperimentError::io(out, e))?;
-        let text = toml::to_string(&cfg.with_paths_relative_to(out))
-            .map_err(|e| ExperimentError::io(out, e))?;
-        tacl_terrain::io::write_bytes_atomic(&out.join("experiment.toml"), text.as_bytes())?;
+        cfg.write_to(out)?;
     }
     let runs = cfg.runs()?;
     let parts: &[RunSpec] = if opts.report_only {

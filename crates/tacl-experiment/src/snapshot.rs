@@ -40,9 +40,7 @@ pub fn snapshot(cfg: &ExperimentConfig, out: &Path, dst: &Path) -> Result<Vec<Sn
     }
     std::fs::create_dir_all(&tmp).map_err(|e| ExperimentError::io(&tmp, e))?;
     // Written for its new place: its paths are relative to its folder.
-    let text = toml::to_string(&cfg.with_paths_relative_to(&tmp))
-        .map_err(|e| ExperimentError::io(dst, e))?;
-    tacl_terrain::io::write_bytes_atomic(&tmp.join("experiment.toml"), text.as_bytes())?;
+    cfg.write_to(&tmp)?;
     copy(&out.join("evals"), &tmp.join("evals"))?;
     let mut kept = Vec::new();
     for r in cfg.runs()? {

@@ -2,9 +2,7 @@
 //! its effective `config.toml`; a resume reads the configuration the run was
 //! started with, letting only the stopping rules and the display change.
 
-use std::path::Path;
-
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use crate::config::{RUN_INIT_POLICY_FILE, RUN_ROBOT_FILE, TrainConfig};
 use crate::error::{Result, TrainError};
@@ -69,16 +67,7 @@ pub fn prepare_run_dir(cfg: Option<&TrainConfig>, out: &Path, resume: bool) -> R
     }
     std::fs::create_dir_all(out).map_err(|e| TrainError::io(out, e))?;
     let mut run_cfg = cfg.clone();
-    // The run's own copies of its robot and initial policy: evaluation,
-    // export and resumption need nothing outside the folder.
-    for (p, name) in [
-        (&mut run_cfg.robot.mjcf, RUN_ROBOT_FILE),
-        (&mut run_cfg.runner.init_policy, RUN_INIT_POLICY_FILE),
-    ] {
-        if let Some(p) = p {
-            *p = copy_into(p, out, name)?;
-        }
-    }
+    keep_own_files(&mut run_cfg, out)?;
     write_config(&run_cfg, out)?;
     Ok(run_cfg)
 }
@@ -97,13 +86,22 @@ pub fn write_config(cfg: &TrainConfig, dir: &Path) -> Result<()> {
     Ok(())
 }
 
-/// Copies the file `from` into the folder `dir` as `name`; returns the
-/// copy's absolute path.
-fn copy_into(from: &Path, dir: &Path, name: &str) -> Result<PathBuf> {
-    let bytes = std::fs::read(from).map_err(|e| TrainError::io(from, e))?;
-    let copy = dir.join(name);
-    tacl_terrain::io::write_bytes_atomic(&copy, &bytes)?;
-    Ok(std::path::absolute(&copy).unwrap_or(copy))
+/// Copies the robot and initial policy `cfg` names into the folder `dir`
+/// and points `cfg` at the copies: evaluation, export and resumption need
+/// nothing outside a run folder.
+fn keep_own_files(cfg: &mut TrainConfig, dir: &Path) -> Result<()> {
+    for (p, name) in [
+        (&mut cfg.robot.mjcf, RUN_ROBOT_FILE),
+        (&mut cfg.runner.init_policy, RUN_INIT_POLICY_FILE),
+    ] {
+        if let Some(p) = p {
+            let bytes = std::fs::read(&*p).map_err(|e| TrainError::io(&*p, e))?;
+            let copy = dir.join(name);
+            tacl_terrain::io::write_bytes_atomic(&copy, &bytes)?;
+            *p = std::path::absolute(&copy).unwrap_or(copy);
+        }
+    }
+    Ok(())
 }
 
 /// Copies a run's configuration and its own files (robot, initial policy)
@@ -112,16 +110,9 @@ fn copy_into(from: &Path, dir: &Path, name: &str) -> Result<PathBuf> {
 pub fn copy_config(src: &Path, dst: &Path) -> Result<()> {
     let mut cfg = TrainConfig::load(&src.join("config.toml"))?;
     std::fs::create_dir_all(dst).map_err(|e| TrainError::io(dst, e))?;
-    for (p, name) in [
-        (&mut cfg.robot.mjcf, RUN_ROBOT_FILE),
-        (&mut cfg.runner.init_policy, RUN_INIT_POLICY_FILE),
-    ] {
-        // The copy gets its own (also when the run named a file elsewhere,
-        // as runs started before runs kept their initial policy did).
-        if let Some(p) = p {
-            *p = copy_into(p, dst, name)?;
-        }
-    }
+    // The copy gets its own (also when the run named a file elsewhere, as
+    // runs started before runs kept their initial policy did).
+    keep_own_files(&mut cfg, dst)?;
     write_config(&cfg, dst)
 }
 
