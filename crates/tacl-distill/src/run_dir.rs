@@ -84,7 +84,9 @@ pub fn prepare(cfg: Option<&DistillConfig>, out: &Path, resume: bool) -> Result<
     fs::create_dir_all(out).map_err(|e| TrainError::io(out, e))?;
     copy_teacher(&teacher, &loaded, &out.join(TEACHER_DIR))?;
     let mut run_cfg = cfg.clone();
-    run_cfg.teacher.run = Some(std::path::absolute(&teacher).unwrap_or(teacher));
+    // Relative to the run folder, as a run's config.toml names its files:
+    // a committed distillation reads back from any clone.
+    run_cfg.teacher.run = Some(tacl_train::paths::relative_to(&teacher, out));
     run_cfg.teacher.checkpoint = Some(loaded.iteration);
     let text = toml::to_string(&run_cfg).map_err(|e| TrainError::io(&saved, e))?;
     tacl_terrain::io::write_bytes_atomic(

@@ -108,6 +108,15 @@ fn a_resumed_distillation_equals_the_uninterrupted_one_and_evaluates() {
     let whole = distill(Some(&cfg), &a, &DistillOptions::default()).unwrap();
     assert_eq!(whole.iterations, 4);
     assert_eq!(whole.env_steps, 4 * 4 * 15);
+    // distill.toml names its teacher relative to its own folder, and reads
+    // it back as the same folder.
+    let saved = std::fs::read_to_string(a.join("distill.toml")).unwrap();
+    assert!(saved.contains("run = \"../teacher\""), "{saved}");
+    let back = DistillConfig::load(&a.join("distill.toml")).unwrap();
+    assert_eq!(
+        back.teacher.run.unwrap().canonicalize().unwrap(),
+        teacher.canonicalize().unwrap()
+    );
     assert!(whole.action_loss.is_finite() && whole.action_loss > 0.0);
     let part = DistillOptions {
         stop_after: 3,
