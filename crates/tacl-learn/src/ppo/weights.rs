@@ -35,12 +35,7 @@ impl Ppo {
             path: path.display().to_string(),
             reason,
         };
-        let tensors = read_tensors(path).map_err(bad)?;
-        let mut names: Vec<&String> = tensors.keys().collect();
-        names.sort();
-        for name in names {
-            check_finite(name, &tensors[name]).map_err(bad)?;
-        }
+        let tensors = read_checked(path)?;
         self.opt.load_state("main", &tensors).map_err(bad)?;
         if let Some(o) = &mut self.est_opt {
             o.load_state("estimator", &tensors).map_err(bad)?;
