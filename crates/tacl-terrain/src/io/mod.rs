@@ -335,6 +335,14 @@ mod tests {
         HeightMap::new("sample", nx, ny, 0.05, [-5.0, 2.5], h).unwrap()
     }
 
+    fn max_abs_diff(a: &HeightMap, b: &HeightMap) -> f32 {
+        a.heights_m()
+            .iter()
+            .zip(b.heights_m())
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0f32, f32::max)
+    }
+
     #[test]
     fn png16_round_trip_is_exact_up_to_the_quantum() {
         let dir = tempfile::tempdir().unwrap();
@@ -345,23 +353,13 @@ mod tests {
         assert_eq!((back.nx(), back.ny()), (map.nx(), map.ny()));
         assert_eq!(back.origin_m(), map.origin_m());
         assert_eq!(back.cell_m(), map.cell_m());
-        let err = map
-            .heights_m()
-            .iter()
-            .zip(back.heights_m())
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0f32, f32::max);
+        let err = max_abs_diff(&map, &back);
         assert!(err <= 0.0025 + 1e-6, "max error {err}");
         // A second round trip of quantised data is exact.
         let p2 = dir.path().join("m2.png");
         save_png16(&back, &p2, 0.005).unwrap();
         let again = load(&p2).unwrap();
-        let err2 = back
-            .heights_m()
-            .iter()
-            .zip(again.heights_m())
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0f32, f32::max);
+        let err2 = max_abs_diff(&back, &again);
         assert!(err2 < 1e-6, "re-quantised error {err2}");
     }
 
