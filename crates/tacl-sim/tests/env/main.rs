@@ -16,6 +16,21 @@ fn flat_map() -> Arc<HeightMap> {
     Arc::new(HeightMap::flat(161, 161, 0.05, [0.0, 0.0], 0.0))
 }
 
+/// A 161 x 161 map at 0.05 m with a 0.2 m high block for x >= 3 m.
+fn block_map() -> Arc<HeightMap> {
+    let (nx, ny) = (161, 161);
+    let h: Vec<f32> = (0..nx * ny)
+        .map(|i| {
+            if (i % nx) as f32 * 0.05 >= 3.0 {
+                0.2
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    Arc::new(HeightMap::new("block", nx, ny, 0.05, [0.0, 0.0], h).unwrap())
+}
+
 /// No randomisation, no reset noise, fixed command.
 fn quiet_cfg() -> EnvConfig {
     let mut cfg = EnvConfig {
@@ -202,17 +217,7 @@ fn goals_and_segment_labels_follow_a_scripted_motion() {
 #[test]
 fn observation_layout_on_a_known_state() {
     // A 0.2 m high block ahead of the robot, from x = 3 m.
-    let (nx, ny) = (161, 161);
-    let h: Vec<f32> = (0..nx * ny)
-        .map(|i| {
-            if (i % nx) as f32 * 0.05 >= 3.0 {
-                0.2
-            } else {
-                0.0
-            }
-        })
-        .collect();
-    let map = Arc::new(HeightMap::new("block", nx, ny, 0.05, [0.0, 0.0], h).unwrap());
+    let map = block_map();
     let mut env = VecEnv::new(quiet_cfg(), &RobotSpec::go2(), map, 1, 1, 3).unwrap();
     // Goal straight ahead (+x), next goal to the left (+y).
     let mut tasks = FixedTasks::new(vec![task(0, &[[2.0, 4.0], [5.0, 4.0], [5.0, 7.0]])]);
@@ -337,17 +342,7 @@ fn same_seed_same_rollout_whatever_the_thread_count() {
 fn the_height_field_has_rows_along_y_like_the_height_map() {
     // A 0.2 m block for x >= 3 m only. Standing on it at (4, 2) must put the base
     // 0.2 m higher than at (2, 4); a transposed field would swap the two.
-    let (nx, ny) = (161, 161);
-    let h: Vec<f32> = (0..nx * ny)
-        .map(|i| {
-            if (i % nx) as f32 * 0.05 >= 3.0 {
-                0.2
-            } else {
-                0.0
-            }
-        })
-        .collect();
-    let map = Arc::new(HeightMap::new("block", nx, ny, 0.05, [0.0, 0.0], h).unwrap());
+    let map = block_map();
     let mut env = VecEnv::new(quiet_cfg(), &RobotSpec::go2(), map, 2, 1, 1).unwrap();
     let mut tasks = FixedTasks::new(vec![
         task(0, &[[4.0, 2.0], [6.0, 2.0]]),
