@@ -10,6 +10,8 @@ Go2 environment on any height map, for Python training stacks.
 * ``Env``: the vectorised Go2 teacher environment of a run configuration;
   ``tacl.gym.VectorEnv`` wraps it for Gymnasium, ``tacl.rsl_rl.RslRlEnv``
   for rsl_rl.
+* ``Policy``, ``Student``: a teacher's actor and the depth student, from a
+  run's checkpoint or new, their deployed actions and ONNX export.
 * ``CapabilityModel``, ``known_answer_loop``: the known-answer model of
   ``tacl bench curriculum``, for checking a curriculum loop.
 
@@ -37,7 +39,9 @@ from ._tacl import (  # noqa: E402
     Curriculum,
     Env,
     HeightMap,
+    Policy,
     RandomFeasibleSampler,
+    Student,
     Terrain,
     default_config,
     describe,
@@ -52,7 +56,9 @@ __all__ = [
     "Curriculum",
     "Env",
     "HeightMap",
+    "Policy",
     "RandomFeasibleSampler",
+    "Student",
     "Terrain",
     "default_config",
     "describe",

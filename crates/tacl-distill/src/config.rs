@@ -233,17 +233,24 @@ impl DistillConfig {
     /// Reads and validates `path`; errors name the file and the field.
     pub fn load(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path).map_err(|e| TrainError::io(path, e))?;
-        let mut cfg: Self = toml::from_str(&text).map_err(|e| TrainError::Config {
-            file: Some(path.to_path_buf()),
-            field: tacl_train::config::toml_location(&text, &e),
+        Self::from_toml(&text, path, path.parent())
+    }
+
+    /// Reads and validates TOML `text`; errors name `what` (the file, or
+    /// where the text came from) and the field. A relative `teacher.run`
+    /// is resolved against `base` (the current folder when `None`).
+    pub fn from_toml(text: &str, what: &Path, base: Option<&Path>) -> Result<Self> {
+        let mut cfg: Self = toml::from_str(text).map_err(|e| TrainError::Config {
+            file: Some(what.to_path_buf()),
+            field: tacl_train::config::toml_location(text, &e),
             reason: e.message().to_string(),
         })?;
         if let Some(r) = &mut cfg.teacher.run
             && r.is_relative()
         {
-            *r = tacl_train::config::absolute_dir(path.parent()).join(&*r);
+            *r = tacl_train::config::absolute_dir(base).join(&*r);
         }
-        cfg.validate().map_err(|e| e.in_file(path))?;
+        cfg.validate().map_err(|e| e.in_file(what))?;
         Ok(cfg)
     }
 

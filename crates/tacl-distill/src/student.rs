@@ -126,6 +126,21 @@ impl Student {
         self.actor.actor_mean_with(actor_obs, Some(latent), true)
     }
 
+    /// What the exported actor computes: the action means for `obs` (its
+    /// yaw errors already the encoder's) and the scan latent, on the
+    /// estimator's privileged explicit state where the teacher deploys one.
+    pub fn deployed_action(&self, obs: &Tensor, latent: &Tensor) -> Tensor {
+        match &self.estimator {
+            Some(e) => self.action(&e.substitute(obs), latent),
+            None => self.action(obs, latent),
+        }
+    }
+
+    /// Whether the actor reads the estimator's privileged explicit state.
+    pub fn has_estimator(&self) -> bool {
+        self.estimator.is_some()
+    }
+
     /// The true yaw errors of `obs`, `[N, 2]`, wrapped to [-pi, pi) when
     /// `wrap` (the teacher's observation may not wrap them).
     pub fn true_yaw(&self, obs: &Tensor, wrap: bool) -> Tensor {

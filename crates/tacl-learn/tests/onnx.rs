@@ -1,15 +1,38 @@
-//! The exported ONNX actor, run through tract (an ONNX runtime), matches the
-//! Rust actor within 1e-5, with and without the estimator.
+//! The exported ONNX graphs parse as ONNX models (opset 17) with their named
+//! inputs and outputs and their metadata, and the variants they export
+//! compute something different from the ones they do not. That the graphs
+//! compute what the Rust networks do is checked in python/tests/test_onnx.py,
+//! through ONNX Runtime.
 
-use tacl_learn::tch::Device;
-use tacl_learn::{PolicyConfig, Ppo, PpoConfig};
+use onnx_protobuf::{Message, ModelProto};
+use tacl_learn::export_student::{self, encoder_onnx};
+use tacl_learn::student::{DepthEncoder, StudentConfig};
+use tacl_learn::tch::{self, Device, Kind, Tensor, nn};
+use tacl_learn::{ActorCritic, ObsLayout, PolicyConfig, Ppo, PpoConfig};
 
 mod common;
 use common::TEACHER;
-use tract_onnx::prelude::*;
 
-fn check(estimator: bool) {
-    tacl_learn::tch::manual_seed(21);
+/// The model of `bytes`: its inputs, outputs and metadata.
+fn parse(bytes: &[u8]) -> (Vec<String>, Vec<String>, Vec<(String, String)>) {
+    let m = ModelProto::parse_from_bytes(bytes).unwrap();
+    assert_eq!(m.opset_import[0].version, 17);
+    let g = m.graph.as_ref().unwrap();
+    let names = |v: &[onnx_protobuf::ValueInfoProto]| v.iter().map(|i| i.name.clone()).collect();
+    let meta = m
+        .metadata_props
+        .iter()
+        .map(|p| (p.key.clone(), p.value.clone()))
+        .collect();
+    (names(&g.input), names(&g.output), meta)
+}
+
+fn to_vec(t: &Tensor) -> Vec<f32> {
+    Vec::<f32>::try_from(&t.flatten(0, -1).contiguous()).unwrap()
+}
+
+fn teacher(estimator: bool) {
+    tch::manual_seed(21);
     let ppo = Ppo::new(
         TEACHER,
         12,
@@ -22,68 +45,93 @@ fn check(estimator: bool) {
     )
     .unwrap();
     let bytes = tacl_learn::export::actor_onnx(&ppo, &[("run".into(), "test".into())]).unwrap();
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("actor.onnx");
-    std::fs::write(&path, &bytes).unwrap();
-
-    let n = 5;
-    let n_obs = 753;
-    let obs: Vec<f32> = (0..n * n_obs)
+    let (inputs, outputs, meta) = parse(&bytes);
+    assert_eq!(inputs, ["obs"]);
+    assert_eq!(outputs, ["actions"]);
+    let get = |k: &str| meta.iter().find(|(m, _)| m == k).map(|(_, v)| v.clone());
+    assert!(
+        get("observation_layout")
+            .unwrap()
+            .contains("\"num_obs\":753")
+    );
+    assert_eq!(get("run").as_deref(), Some("test"));
+    // The exported actor is the deployed one: with the estimator it does not
+    // read the observation's own privileged part.
+    let obs: Vec<f32> = (0..5 * 753)
         .map(|i| (((i * 7919) % 2003) as f32 / 1001.5) - 1.0)
         .collect();
-    let want = ppo.act_deterministic(&obs);
-
-    let model = tract_onnx::onnx()
-        .model_for_path(&path)
-        .unwrap()
-        .with_input_fact(0, f32::fact([n, n_obs]).into())
-        .unwrap()
-        .into_optimized()
-        .unwrap()
-        .into_runnable()
-        .unwrap();
-    let input: Tensor = tract_ndarray::Array2::from_shape_vec((n, n_obs), obs.clone())
-        .unwrap()
-        .into();
-    let out = model.run(tvec!(input.into())).unwrap();
-    let got: Vec<f32> = out[0]
-        .to_plain_array_view::<f32>()
-        .unwrap()
-        .iter()
-        .copied()
-        .collect();
-    assert_eq!(got.len(), n * 12);
-    let worst = got
-        .iter()
-        .zip(&want)
-        .map(|(a, b)| (a - b).abs())
-        .fold(0.0f32, f32::max);
-    assert!(worst < 1e-5, "ONNX and Rust actors differ by {worst}");
-    // The estimator matters: the observation's own privileged part is not used.
-    if estimator {
-        assert_ne!(want, ppo.act_inference(&obs));
-    }
-
-    // Names and metadata.
-    let proto = tract_onnx::onnx().proto_model_for_path(&path).unwrap();
-    let g = proto.graph.as_ref().unwrap();
-    assert_eq!(g.input[0].name, "obs");
-    assert_eq!(g.output[0].name, "actions");
-    let meta: std::collections::HashMap<_, _> = proto
-        .metadata_props
-        .iter()
-        .map(|p| (p.key.clone(), p.value.clone()))
-        .collect();
-    assert!(meta["observation_layout"].contains("\"num_obs\":753"));
-    assert_eq!(meta["run"], "test");
+    let differs = ppo.act_deterministic(&obs) != ppo.act_inference(&obs);
+    assert_eq!(differs, estimator);
 }
 
 #[test]
-fn onnx_actor_matches_the_rust_actor() {
-    check(false);
+fn the_actor_exports_with_its_names_and_layout() {
+    teacher(false);
 }
 
 #[test]
-fn onnx_actor_with_the_estimator_matches_the_rust_actor() {
-    check(true);
+fn the_actor_with_the_estimator_exports_the_deployed_actor() {
+    teacher(true);
+}
+
+#[test]
+fn the_student_encoder_exports_its_state_as_an_input_and_an_output() {
+    tch::manual_seed(9);
+    let vs = nn::VarStore::new(Device::Cpu);
+    let enc = DepthEncoder::new(&vs.root(), StudentConfig::default(), 53).unwrap();
+    let bytes = encoder_onnx(&enc, &vs.variables(), "encoder", 53, &[]).unwrap();
+    let (inputs, outputs, _) = parse(&bytes);
+    assert_eq!(
+        inputs,
+        [
+            export_student::DEPTH,
+            export_student::PROPRIO,
+            export_student::STATE_IN
+        ]
+    );
+    assert_eq!(
+        outputs,
+        [
+            export_student::LATENT,
+            export_student::YAW,
+            export_student::STATE_OUT
+        ]
+    );
+    // The state is read: a step from another state gives another latent.
+    let depth = Tensor::rand([2, 58, 87], (Kind::Float, Device::Cpu)) - 0.5;
+    let prop = Tensor::randn([2, 53], (Kind::Float, Device::Cpu));
+    let zero = enc.zero_state(2);
+    let (a, next) = tch::no_grad(|| enc.step(&depth, &prop, &zero));
+    let (b, _) = tch::no_grad(|| enc.step(&depth, &prop, &next));
+    assert_ne!(to_vec(&a.latent), to_vec(&b.latent));
+}
+
+#[test]
+fn the_student_actor_exports_with_the_latent_input_and_reads_the_history() {
+    tch::manual_seed(4);
+    let layout = ObsLayout {
+        n_proprio: 53,
+        n_scan: 132,
+        n_priv_explicit: 9,
+        n_priv_latent: 29,
+        history_len: 10,
+    };
+    let vs = nn::VarStore::new(Device::Cpu);
+    let ac = ActorCritic::new(&vs.root(), layout, 12, &PolicyConfig::default());
+    let bytes =
+        tacl_learn::export::student_actor_onnx(&ac, &vs.variables(), 32, false, &[]).unwrap();
+    let (inputs, outputs, _) = parse(&bytes);
+    assert_eq!(inputs, ["obs", "scan_latent"]);
+    assert_eq!(outputs, ["actions"]);
+    // The student's actor is the history encoder's: the privileged-encoder
+    // actor differs.
+    let obs = Tensor::randn([4, layout.num_obs() as i64], (Kind::Float, Device::Cpu));
+    let latent = Tensor::rand([4, 32], (Kind::Float, Device::Cpu)) - 0.5;
+    let hist = to_vec(&tch::no_grad(|| {
+        ac.actor_mean_with(&obs, Some(&latent), true)
+    }));
+    let other = to_vec(&tch::no_grad(|| {
+        ac.actor_mean_with(&obs, Some(&latent), false)
+    }));
+    assert!(other.iter().zip(&hist).any(|(a, b)| (a - b).abs() > 1e-3));
 }

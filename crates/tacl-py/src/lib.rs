@@ -1,7 +1,8 @@
 //! The Python module `tacl._tacl`, re-exported by python/tacl/: height maps,
 //! the map generators and traversability, `E_hard` and the RandST sampler,
 //! segment descriptors, the TACL curriculum with its loop's verbs, the
-//! known-answer capability model, and the vectorised Go2 environment.
+//! known-answer capability model, the vectorised Go2 environment, and the
+//! teacher's and the depth student's policies with their ONNX export.
 //!
 //! Every error of the Rust crates becomes a Python exception with the same
 //! message: bad values `ValueError`, wrong array types `TypeError`, files
@@ -14,6 +15,8 @@ mod config;
 mod curriculum;
 mod env;
 mod errors;
+mod policy;
+mod student;
 mod terrain;
 
 /// Seeds libtorch's global generator (the CVAE's initialisation and noise).
@@ -52,5 +55,7 @@ fn _tacl(m: &Bound<'_, PyModule>) -> PyResult<()> {
     terrain::register(m)?;
     curriculum::register(m)?;
     env::register(m)?;
+    policy::register(m)?;
+    student::register(m)?;
     Ok(())
 }

@@ -106,10 +106,24 @@ pub fn load_run(run_dir: &Path, iteration: Option<u64>) -> Result<LoadedRun> {
 /// then rename).
 pub fn export_onnx(run_dir: &Path, iteration: Option<u64>, out: &Path) -> Result<LoadedRun> {
     let run = load_run(run_dir, iteration)?;
-    let c = &run.config;
-    let meta = vec![
+    let source = vec![
         ("tacl.run".to_string(), run_dir.display().to_string()),
         ("tacl.iteration".to_string(), run.iteration.to_string()),
+    ];
+    write_onnx(&run.ppo, &run.config, source, out)?;
+    Ok(run)
+}
+
+/// Writes `ppo`'s deployed actor (of a run configured by `c`) to `out` as
+/// ONNX, with `source` (key, value) first in its metadata, then the
+/// control settings a deployment needs.
+pub fn write_onnx(
+    ppo: &Ppo,
+    c: &TrainConfig,
+    mut meta: Vec<(String, String)>,
+    out: &Path,
+) -> Result<()> {
+    meta.extend([
         (
             "tacl.action_scale".to_string(),
             c.env.control.action_scale.to_string(),
@@ -124,11 +138,11 @@ pub fn export_onnx(run_dir: &Path, iteration: Option<u64>, out: &Path) -> Result
             "FR_hip FR_thigh FR_calf FL_hip FL_thigh FL_calf RR_hip RR_thigh RR_calf RL_hip RL_thigh RL_calf"
                 .to_string(),
         ),
-    ];
-    let bytes = tacl_learn::export::actor_onnx(&run.ppo, &meta)?;
+    ]);
+    let bytes = tacl_learn::export::actor_onnx(ppo, &meta)?;
     if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| TrainError::io(dir, e))?;
     }
     tacl_terrain::io::write_bytes_atomic(out, &bytes)?;
-    Ok(run)
+    Ok(())
 }
