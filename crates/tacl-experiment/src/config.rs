@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 use tacl_eval::{EvalError, Protocol, ProtocolConfig};
 
+use crate::clips::ClipConfig;
 use crate::error::{ExperimentError, Result};
 use tacl_train::{Method, TrainConfig};
 
@@ -63,6 +64,8 @@ pub struct ExperimentConfig {
     /// protocol at the first seed's last checkpoint, `figures/videos/`).
     /// Without the rendering libraries the report says so and goes on.
     pub videos: bool,
+    /// Size and frame rate of the clips (`[clips]`).
+    pub clips: ClipConfig,
     /// The height range, m, above which a segment of a task set counts as
     /// crossing an obstacle in the report's arms table. The default suits
     /// smooth ground (map-a); on map-hcl the roughness alone spans up to
@@ -96,6 +99,7 @@ impl Default for ExperimentConfig {
             eval_seed: 1,
             protocol: ProtocolConfig::default(),
             videos: true,
+            clips: ClipConfig::default(),
             obstacle_crossing_m: tacl_eval::eval::FLAT_CROSSING_M,
             base_config: None,
             train: toml::Table::new(),
@@ -376,6 +380,7 @@ impl ExperimentConfig {
             ));
         }
         self.protocol.validate()?;
+        self.clips.validate()?;
         for r in self.runs()? {
             r.config
                 .validate()

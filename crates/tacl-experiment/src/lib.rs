@@ -3,8 +3,8 @@
 //! checkpoints evaluated along the way with tacl-eval's protocols, and a
 //! report.
 //!
-//! * [`config`]: the experiment file and the runs it defines; [`error`]: what
-//!   can go wrong;
+//! * [`config`]: the experiment file and the runs it defines ([`clips`]: its
+//!   `[clips]` table); [`error`]: what can go wrong;
 //! * [`layout`]: where runs, evaluations and figures live;
 //! * [`run`]: training and evaluating every run, resumably;
 //! * [`snapshot`]: an unfinished experiment carried to the next machine;
@@ -12,6 +12,7 @@
 
 #![warn(missing_docs)]
 
+pub mod clips;
 pub mod config;
 pub mod error;
 pub mod layout;

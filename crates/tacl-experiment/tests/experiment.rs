@@ -442,6 +442,13 @@ fn bad_experiment_files_name_the_field() {
     assert!(e.to_string().contains("headline"), "{e}");
     let e = ExperimentConfig::parse("[train.runner]\nnum_envs = 0", d).unwrap_err();
     assert!(e.to_string().contains("num_envs"), "{e}");
+    let e = ExperimentConfig::parse("[clips]\nwidth_px = 33", d).unwrap_err();
+    assert!(
+        e.to_string().contains("clips.width_px") && e.to_string().contains("even"),
+        "{e}"
+    );
+    let e = ExperimentConfig::parse("[clips]\nfps = 0.5", d).unwrap_err();
+    assert!(e.to_string().contains("clips.fps"), "{e}");
     let e = ExperimentConfig::parse("colour = 1", d).unwrap_err();
     assert!(e.to_string().contains("colour"), "{e}");
 }

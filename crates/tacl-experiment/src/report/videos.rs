@@ -77,14 +77,21 @@ fn clips_of(ctx: &Ctx, run_name: &str, it: u64, protocol: Protocol) -> Result<Ve
                     protocol_config: ctx.cfg.protocol.clone(),
                     seed: ctx.cfg.eval_seed,
                     out: mp4.clone(),
-                    width: 480,
-                    height: 360,
-                    fps: 25.0,
+                    width: ctx.cfg.clips.width_px,
+                    height: ctx.cfg.clips.height_px,
+                    fps: ctx.cfg.clips.fps,
                     still: Some((png.clone(), 3.0)),
                 };
                 let r = replay.render(trial, &v).map_err(|e| e.to_string())?;
-                tacl_render::video::gif_thumbnail(&mp4, &gif, 200, 5.0, 6.0)
-                    .map_err(|e| e.to_string())?;
+                let thumb_px = ctx.cfg.clips.width_px.min(200);
+                tacl_render::video::gif_thumbnail(
+                    &mp4,
+                    &gif,
+                    thumb_px,
+                    5.0f64.min(ctx.cfg.clips.fps),
+                    6.0,
+                )
+                .map_err(|e| e.to_string())?;
                 let c = Clip {
                     trial,
                     caption,

@@ -12,10 +12,15 @@ pub fn policy() -> String {
 }
 
 /// The CPU profile's network shape (the committed walking policy's), tiny
-/// loop sizes.
+/// loop sizes, and small clips (rendering them is most of a tiny
+/// experiment's time).
 pub fn train_table(map: &str) -> String {
     format!(
         r#"
+[clips]
+width_px = 160
+height_px = 120
+fps = 5.0
 [train.runner]
 init_policy = "{policy}"
 num_envs = 16
