@@ -346,7 +346,7 @@ fn known_answer_loop<'py>(
     seed: u64,
     heldout_trajectories: usize,
 ) -> PyResult<Bound<'py, PyAny>> {
-    tch::manual_seed((seed & i64::MAX as u64) as i64);
+    crate::manual_seed(seed);
     let mut c = PyCurriculum::new(terrain, num_envs, method, Some(seed), None)?;
     let cfg = LoopConfig {
         iterations,

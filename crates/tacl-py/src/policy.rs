@@ -32,7 +32,7 @@ impl PyPolicy {
     #[pyo3(signature = (config = None, seed = None))]
     fn new(config: Option<&Bound<'_, PyAny>>, seed: Option<u64>) -> PyResult<Self> {
         let config = crate::config::read(config)?;
-        tch::manual_seed((seed.unwrap_or(config.seed) & i64::MAX as u64) as i64);
+        crate::manual_seed(seed.unwrap_or(config.seed));
         let ppo = tacl_train::policy::new_learner(&config, Device::Cpu).map_err(errors::train)?;
         Ok(Self {
             ppo,

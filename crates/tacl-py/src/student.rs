@@ -59,7 +59,7 @@ impl PyStudent {
         seed: Option<u64>,
     ) -> PyResult<Self> {
         let config: DistillConfig = crate::config::read_as(config)?;
-        tch::manual_seed((seed.unwrap_or(config.seed) & i64::MAX as u64) as i64);
+        crate::manual_seed(seed.unwrap_or(config.seed));
         let student = Student::new(
             &teacher.ppo,
             &teacher.config.policy,
