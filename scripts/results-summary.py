@@ -14,12 +14,21 @@ import os
 import sys
 
 
+def study_name(folder):
+    """The study's key: its folder's name, or the study's for a finished
+    experiment kept under its snapshot name (`<study>/in-progress`)."""
+    folder = os.path.normpath(folder)
+    if os.path.basename(folder) == "in-progress":
+        folder = os.path.dirname(folder)
+    return os.path.basename(folder)
+
+
 def main(folders):
     out = {"studies": {}}
     for f in folders:
         with open(os.path.join(f, "summary.json")) as fh:
             s = json.load(fh)
-        out["studies"][os.path.basename(os.path.normpath(f))] = s
+        out["studies"][study_name(f)] = s
     path = os.path.join(os.path.dirname(os.path.normpath(folders[0])), "summary.json")
     tmp = path + ".tmp"
     with open(tmp, "w") as fh:
