@@ -87,6 +87,9 @@ def test_a_new_actor_acts_in_onnx_runtime_as_in_rust(tmp_path, estimator):
     meta = s.get_modelmeta().custom_metadata_map
     assert '"num_obs":753' in meta["observation_layout"]
     assert meta["tacl.joint_order"].split()[0] == "FR_hip"
+    entries = meta["tacl.proprio_entries"].split()
+    assert len(entries) == 53 and entries[6] == "delta_yaw_rad", entries
+    assert float(meta["tacl.obs_clip"]) == 100.0
 
 
 @pytest.fixture(scope="module")

@@ -1,6 +1,7 @@
 //! `tacl`: trajectory-level automatic curriculum learning for legged robots.
 
 mod commands;
+mod kernels;
 mod output;
 
 use clap::{Parser, Subcommand};

@@ -223,6 +223,11 @@ fn bench_train_refuses_bad_arguments_by_name() {
         ("--threads", "0", "--threads"),
         ("--sim-seconds", "0", "--sim-seconds"),
         ("--method", "sideways", "sideways"),
+        (
+            "--scratch",
+            "/nonexistent-scratch/x",
+            "/nonexistent-scratch/x",
+        ),
     ] {
         let mut args = vec!["bench", "train", "--config", cfg.to_str().unwrap()];
         if flag != "--iterations" {

@@ -33,7 +33,20 @@ fn distill_refuses_bad_starts_and_leaves_nothing() {
         o,
     ]));
     assert!(
-        e.contains("no-such-run") && e.contains("config.toml"),
+        e.contains("no-such-run") && e.contains("no such folder"),
+        "{e}"
+    );
+    let empty = dir.path().join("empty");
+    std::fs::create_dir(&empty).unwrap();
+    let e = refused(&tacl(&[
+        "distill",
+        "--teacher",
+        empty.to_str().unwrap(),
+        "--out",
+        o,
+    ]));
+    assert!(
+        e.contains("empty") && e.contains("not a run folder (config.toml is missing)"),
         "{e}"
     );
     let cfg = dir.path().join("bad.toml");
@@ -186,6 +199,16 @@ fn a_student_distils_evaluates_beside_its_teacher_renders_and_exports() {
         "guessed",
     ]));
     assert!(e.contains("guessed") && e.contains("commanded"), "{e}");
+    // A distillation is no teacher, and says so.
+    let e = refused(&tacl(&[
+        "distill",
+        "--teacher",
+        &p("student"),
+        "--out",
+        &p("student-of-student"),
+    ]));
+    assert!(e.contains("a teacher must be a training run"), "{e}");
+    assert!(!std::path::Path::new(&p("student-of-student")).exists());
     // --with-teacher on a training run is refused.
     let e = refused(&tacl(&[
         "eval",

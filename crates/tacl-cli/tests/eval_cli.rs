@@ -261,3 +261,65 @@ fn render_writes_an_mp4_of_one_trial_and_refuses_a_trial_out_of_range() {
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     assert!(text(&o).contains("--width/--height"), "{}", text(&o));
 }
+
+/// A study 3a policy: 9 766 iterations, the last 1 766 with a one-step
+/// action delay (`runner.action_delay_from_iteration = 8000`).
+const STUDY_3A_RUN: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../../docs/results/study-3a-map-hcl/in-progress/runs/tacl-seed1"
+);
+
+#[test]
+fn eval_uses_the_action_delay_the_checkpoint_trained_with_unless_told() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = |n: &str| dir.path().join(n).to_str().unwrap().to_string();
+    std::fs::write(
+        p("one-trial.toml"),
+        "approach_heights_m = [0.1]\napproach_directions = 1\napproach_trials = 1\n\
+         episode_length_s = 1.0\n",
+    )
+    .unwrap();
+    let eval = |extra: &[&str], json: &str| {
+        let mut args = vec![
+            "eval",
+            "--run",
+            STUDY_3A_RUN,
+            "--protocol",
+            "approach",
+            "--protocol-config",
+        ];
+        let (cfg, out) = (p("one-trial.toml"), p(json));
+        args.extend([
+            cfg.as_str(),
+            "--envs",
+            "1",
+            "--threads",
+            "1",
+            "--json",
+            out.as_str(),
+        ]);
+        args.extend(extra);
+        let o = tacl(&args);
+        assert!(o.status.success(), "{}", text(&o));
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(p(json)).unwrap()).unwrap();
+        (text(&o), v)
+    };
+    let (t, v) = eval(&[], "default.json");
+    assert_eq!(v["iteration"], 9766);
+    assert_eq!(v["action_delay_steps"], 1, "{t}");
+    assert!(t.contains("action delay 1 steps"), "{t}");
+    let (t, v) = eval(&["--action-delay", "0"], "none.json");
+    assert_eq!(v["action_delay_steps"], 0, "{t}");
+    let o = tacl(&[
+        "eval",
+        "--run",
+        STUDY_3A_RUN,
+        "--protocol",
+        "approach",
+        "--action-delay",
+        "9",
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(text(&o).contains("--action-delay") && text(&o).contains("[0, 7]"));
+}

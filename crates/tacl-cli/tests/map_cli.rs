@@ -205,6 +205,16 @@ fn bad_height_map_files_are_rejected_with_file_and_problem() {
     let e = fails(&["map", "--input", &s("bad.png")]);
     assert!(e.contains("bad.png") && e.contains("corrupt PNG"), "{e}");
 
+    // A header that claims 100 000 x 100 000 pixels is refused by its size,
+    // before decoding asks for the memory.
+    std::fs::write(p("huge.png"), png_header_only(100_000, 100_000)).unwrap();
+    std::fs::write(p("huge.json"), sidecar).unwrap();
+    let e = fails(&["map", "--input", &s("huge.png")]);
+    assert!(
+        e.contains("huge.png") && e.contains("100000 x 100000") && e.contains("20000 per side"),
+        "{e}"
+    );
+
     // A colour PNG is taken as MuJoCo takes it (its red channel).
     image::RgbImage::new(8, 8).save(p("rgb.png")).unwrap();
     std::fs::write(p("rgb.json"), sidecar).unwrap();
@@ -347,4 +357,84 @@ fn bad_height_map_files_are_rejected_with_file_and_problem() {
         })
         .count();
     assert_eq!(previews, 0);
+}
+
+/// A PNG of a signature and an 8-bit grey IHDR chunk claiming `w x h` pixels,
+/// with no image data.
+fn png_header_only(w: u32, h: u32) -> Vec<u8> {
+    let mut chunk = b"IHDR".to_vec();
+    chunk.extend_from_slice(&w.to_be_bytes());
+    chunk.extend_from_slice(&h.to_be_bytes());
+    chunk.extend_from_slice(&[8, 0, 0, 0, 0]);
+    let crc = chunk.iter().fold(!0u32, |mut c, &b| {
+        c ^= u32::from(b);
+        for _ in 0..8 {
+            c = if c & 1 == 1 {
+                (c >> 1) ^ 0xEDB8_8320
+            } else {
+                c >> 1
+            };
+        }
+        c
+    });
+    let mut out = b"\x89PNG\r\n\x1a\n".to_vec();
+    out.extend_from_slice(&13u32.to_be_bytes());
+    out.extend_from_slice(&chunk);
+    out.extend_from_slice(&(!crc).to_be_bytes());
+    out
+}
+
+/// `--heights-npy` and `--at` on an MJCF scene: the heights as MuJoCo scales
+/// them (the PNG normalised to [0, 1], times the elevation of `size`), at
+/// the world positions of the geom, in the file and at points.
+#[test]
+fn heights_of_an_mjcf_scene_export_and_read_at_world_points() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = |n: &str| dir.path().join(n).to_str().unwrap().to_string();
+    // 8 x 6 samples at 0.5 m; one sample at (ix 2, iy 5) raised.
+    let mut h = vec![0.0f32; 8 * 6];
+    h[5 * 8 + 2] = 1.0;
+    let map = tacl_terrain::HeightMap::new("test", 8, 6, 0.5, [0.0, 0.0], h).unwrap();
+    tacl_terrain::io::save_png16(&map, Path::new(&s("h.png")), 0.001).unwrap();
+    std::fs::write(
+        s("scene.xml"),
+        r#"<mujoco><asset><hfield name="t" file="h.png" size="1.75 1.25 2.55 0.5"/></asset>
+        <worldbody><geom type="hfield" hfield="t" pos="1.75 1.25 0"/></worldbody></mujoco>"#,
+    )
+    .unwrap();
+    let e = fails(&["map", "--input", &s("scene.xml"), "--at", "9,0"]);
+    assert!(e.contains("--at 9,0") && e.contains("off the map"), "{e}");
+    let e = fails(&["map", "--input", &s("scene.xml"), "--at", "1,nan"]);
+    assert!(e.contains("two finite numbers"), "{e}");
+    let e = fails(&[
+        "map",
+        "--input",
+        &s("scene.xml"),
+        "--heights-npy",
+        &s("x.png"),
+    ]);
+    assert!(e.contains("must end in .npy"), "{e}");
+    // A refused argument leaves nothing behind, not even the preview.
+    assert!(!Path::new(&s("scene-preview.png")).exists());
+    let o = tacl(&[
+        "map",
+        "--input",
+        &s("scene.xml"),
+        "--heights-npy",
+        &s("out.npy"),
+        "--at",
+        "1.0,2.5",
+        "--at",
+        "0,0",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("height at (1, 2.5) m: 2.5500 m"), "{text}");
+    assert!(text.contains("height at (0, 0) m: 0.0000 m"), "{text}");
+    let back = tacl_terrain::io::load(Path::new(&s("out.npy"))).unwrap();
+    assert_eq!((back.nx(), back.ny(), back.cell_m()), (8, 6, 0.5));
+    assert_eq!(back.origin_m(), [0.0, 0.0]);
+    let raised: Vec<usize> = (0..48).filter(|&k| back.heights_m()[k] != 0.0).collect();
+    assert_eq!(raised, [5 * 8 + 2]);
+    assert!((back.heights_m()[5 * 8 + 2] - 2.55).abs() < 1e-6);
 }

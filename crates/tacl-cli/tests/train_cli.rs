@@ -371,3 +371,73 @@ fn descriptors_are_written_as_pngs_and_bad_trajectory_files_are_refused() {
         assert!(text(&o).contains(needle), "`{needle}` not in {}", text(&o));
     }
 }
+
+#[test]
+fn resume_overrides_are_kept_like_start_overrides_and_every_stop_names_its_budget() {
+    let root = tempfile::tempdir().unwrap();
+    let cfg = root.path().join("tiny.toml");
+    std::fs::write(&cfg, TINY).unwrap();
+    let run = root.path().join("run");
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+
+    // A wall budget given at the start stops the run after one iteration.
+    let o = tacl(
+        &[
+            "train",
+            "--config",
+            &s(&cfg),
+            "--out",
+            &s(&run),
+            "--max-wall-s",
+            "0.001",
+        ],
+        &[],
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains("stopped by          runner.max_wall_s = 0.001"),
+        "{}",
+        text(&o)
+    );
+    // Lifted at a resume: the run goes on to its 6 iterations...
+    let o = tacl(
+        &["train", "--resume", "--out", &s(&run), "--max-wall-s", "0"],
+        &[],
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("iterations          6\n"), "{}", text(&o));
+    assert!(
+        text(&o).contains("stopped by          runner.max_iterations = 6"),
+        "{}",
+        text(&o)
+    );
+    let saved = std::fs::read_to_string(run.join("config.toml")).unwrap();
+    assert!(saved.contains("max_wall_s = 0.0\n"), "{saved}");
+    // ...and stays lifted at the next one, which runs to its new limit.
+    let o = tacl(
+        &[
+            "train",
+            "--resume",
+            "--out",
+            &s(&run),
+            "--max-iterations",
+            "8",
+        ],
+        &[],
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("iterations          8\n"), "{}", text(&o));
+    assert!(
+        text(&o).contains("stopped by          runner.max_iterations = 8"),
+        "{}",
+        text(&o)
+    );
+    // A resume with nothing left to do says which budget is spent.
+    let o = tacl(&["train", "--resume", "--out", &s(&run)], &[]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains("runner.max_iterations = 8 before any iteration"),
+        "{}",
+        text(&o)
+    );
+}

@@ -230,6 +230,15 @@ fn invalid(field: &str, reason: impl std::fmt::Display) -> TrainError {
 }
 
 impl DistillConfig {
+    /// The action delay the student acts with, policy steps: the configured
+    /// `runner.action_delay_steps`, else the one the teacher's checkpoint
+    /// last trained with.
+    pub fn action_delay(&self, teacher: &tacl_train::export::LoadedRun) -> usize {
+        self.runner
+            .action_delay_steps
+            .unwrap_or(teacher.config.trained_action_delay(teacher.iteration))
+    }
+
     /// Reads and validates `path`; errors name the file and the field.
     pub fn load(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path).map_err(|e| TrainError::io(path, e))?;

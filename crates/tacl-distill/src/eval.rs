@@ -91,6 +91,7 @@ pub fn evaluate(
         iteration: s.state.iteration,
         env_steps: s.state.env_steps,
         curriculum_of: None,
+        trained_action_delay: s.config.action_delay(&s.teacher),
     };
     evaluate_policy(&s.teacher, &mut policy, &subject, protocol, opts)
 }

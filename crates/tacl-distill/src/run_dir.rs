@@ -58,11 +58,16 @@ pub fn prepare(cfg: Option<&DistillConfig>, out: &Path, resume: bool) -> Result<
                     .into(),
             });
         }
-        let mut merged = run;
+        let mut merged = run.clone();
         merged.runner.max_iterations = c.runner.max_iterations;
         merged.runner.max_env_steps = c.runner.max_env_steps;
         merged.runner.max_wall_s = c.runner.max_wall_s;
         merged.runner.progress = c.runner.progress;
+        // Kept, as a new run's stopping rules are: a later resume without
+        // them goes on under these.
+        if merged != run {
+            write_config(&merged, &saved)?;
+        }
         return Ok(merged);
     }
     let cfg = cfg.expect("a new run needs a configuration");
@@ -79,6 +84,15 @@ pub fn prepare(cfg: Option<&DistillConfig>, out: &Path, resume: bool) -> Result<
             "a new distillation needs the teacher (--teacher <run>)",
         )
     })?;
+    if is_distill_run(&teacher) {
+        return Err(TrainError::Checkpoint {
+            path: teacher,
+            reason: format!(
+                "is a distillation ({CONFIG_FILE}), not a training run: a teacher must be a \
+                 training run (this distillation's own teacher is its `{TEACHER_DIR}/` folder)"
+            ),
+        });
+    }
     // Loading it first checks the run and the checkpoint before anything is written.
     let loaded = load_run(&teacher, cfg.teacher.checkpoint)?;
     fs::create_dir_all(out).map_err(|e| TrainError::io(out, e))?;
@@ -88,13 +102,19 @@ pub fn prepare(cfg: Option<&DistillConfig>, out: &Path, resume: bool) -> Result<
     // a committed distillation reads back from any clone.
     run_cfg.teacher.run = Some(tacl_train::paths::relative_to(&teacher, out));
     run_cfg.teacher.checkpoint = Some(loaded.iteration);
-    let text = toml::to_string(&run_cfg).map_err(|e| TrainError::io(&saved, e))?;
+    write_config(&run_cfg, &saved)?;
+    Ok(run_cfg)
+}
+
+/// Writes `cfg` as the distillation's effective configuration `path`.
+fn write_config(cfg: &DistillConfig, path: &Path) -> Result<()> {
+    let text = toml::to_string(cfg).map_err(|e| TrainError::io(path, e))?;
     tacl_terrain::io::write_bytes_atomic(
-        &saved,
+        path,
         format!("# Effective configuration of this distillation (every field, defaults included).\n{text}")
             .as_bytes(),
     )?;
-    Ok(run_cfg)
+    Ok(())
 }
 
 /// Copies the teacher's `config.toml`, robot file and checkpoint (without

@@ -220,10 +220,7 @@ pub fn distill(
         r.num_threads,
         cfg.seed,
     )?;
-    let delay = r.action_delay_steps.unwrap_or(usize::from(
-        tcfg.runner.action_delay_from_iteration > 0
-            && teacher.iteration >= tcfg.runner.action_delay_from_iteration,
-    ));
+    let delay = cfg.action_delay(&teacher);
     let rig = DepthRig::new(
         cfg.camera.clone(),
         &env,

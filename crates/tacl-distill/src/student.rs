@@ -1,7 +1,7 @@
 //! The student: the depth encoder and a copy of the teacher's actor (and
 //! estimator, where the teacher deploys one) in one var store, initialised
-//! from the teacher's weights (../shared/reference/extreme-parkour-student.md,
-//! section 6), and the teacher's labels.
+//! from the teacher's weights (Extreme Parkour's
+//! `learn_vision`), and the teacher's labels.
 
 use tacl_learn::student::{DepthEncoder, EncoderOut, StudentConfig};
 use tacl_learn::tch::{self, Device, Kind, Tensor, nn};

@@ -147,6 +147,7 @@ fn a_resumed_distillation_equals_the_uninterrupted_one_and_evaluates() {
         num_threads: 1,
         seed: 2,
         progress: false,
+        action_delay_steps: None,
     };
     let r = evaluate(&a, None, Protocol::RandomFeasible, &opts, None).unwrap();
     assert_eq!(r.success.trials, 6);
@@ -243,7 +244,7 @@ fn bad_starts_are_refused_and_leave_nothing() {
     )
     .unwrap_err()
     .to_string();
-    assert!(e.contains("config.toml"), "{e}");
+    assert!(e.contains("teacher") && e.contains("no such folder"), "{e}");
     assert!(!out.exists());
     make_teacher(&teacher);
     // The student's image must be the camera's output.

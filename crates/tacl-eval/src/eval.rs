@@ -37,6 +37,10 @@ pub struct EvalOptions {
     pub seed: u64,
     /// Show a progress bar.
     pub progress: bool,
+    /// The action delay of the trials, policy steps (range [0, 7]); `None`:
+    /// the one the checkpoint last trained with
+    /// (`runner.action_delay_from_iteration`).
+    pub action_delay_steps: Option<usize>,
 }
 
 impl Default for EvalOptions {
@@ -47,6 +51,7 @@ impl Default for EvalOptions {
             num_threads: 2,
             seed: 1,
             progress: true,
+            action_delay_steps: None,
         }
     }
 }
@@ -62,6 +67,11 @@ pub struct EvalReport {
     pub iteration: u64,
     /// Environment steps of the checkpoint.
     pub env_steps: u64,
+    /// The action delay of the trials, policy steps (the checkpoint's own
+    /// unless overridden). Reports written before it was recorded read 0,
+    /// the delay they ran with.
+    #[serde(default)]
+    pub action_delay_steps: usize,
     /// The run's method.
     pub method: Method,
     /// Success over every trial.
@@ -237,6 +247,14 @@ pub fn check_options(opts: &EvalOptions) -> Result<()> {
             "need at least one environment",
         ));
     }
+    if let Some(d) = opts.action_delay_steps
+        && d > 7
+    {
+        return Err(EvalError::config(
+            "--action-delay",
+            format!("{d} steps is outside [0, 7]"),
+        ));
+    }
     if !(1..=tacl_sim::MAX_THREADS).contains(&opts.num_threads) {
         return Err(EvalError::config(
             "--threads",
@@ -267,6 +285,7 @@ pub fn evaluate(
         iteration: run.iteration,
         env_steps: state.env_steps,
         curriculum_of: Some(run_dir),
+        trained_action_delay: run.config.trained_action_delay(run.iteration),
     };
     evaluate_policy(&run, &mut TeacherPolicy(&run.ppo), &subject, protocol, opts)
 }
@@ -282,6 +301,9 @@ pub struct Subject<'a> {
     /// The curriculum run whose evaluator and sampler the random-feasible
     /// figures read (the evaluated run itself; `None` for a student).
     pub curriculum_of: Option<&'a Path>,
+    /// The action delay it last trained with, policy steps: the trials'
+    /// unless the options override it.
+    pub trained_action_delay: usize,
 }
 
 /// Evaluates `protocol` with `policy` on the map and trials of `run` (its
@@ -321,7 +343,11 @@ pub fn evaluate_policy(
         seed: opts.seed,
         robot: run.config.robot_spec()?,
     };
-    let env_cfg = opts.protocol.trial_env(run.config.effective_env());
+    let mut env_cfg = opts.protocol.trial_env(run.config.effective_env());
+    let action_delay_steps = opts
+        .action_delay_steps
+        .unwrap_or(subject.trained_action_delay);
+    env_cfg.control.action_delay_steps = action_delay_steps;
     let (outcomes, segments) =
         run_trials(policy, &env_cfg, map.clone(), &trials, &rc, bar.as_ref())?;
     let segment_ends = SegmentEnds::count(&segments, |_| true);
@@ -355,6 +381,7 @@ pub fn evaluate_policy(
         run: subject.run.clone(),
         iteration: subject.iteration,
         env_steps: subject.env_steps,
+        action_delay_steps,
         method,
         success: Rate::of(outcomes.iter().map(|o| o.success)),
         mean_completion: mean_completion(outcomes.iter()),

@@ -1,5 +1,5 @@
-//! The evaluation protocols of the paper (../shared/reference/tacl-method.md,
-//! "Evaluation protocols") and the construction of their trials. Every trial
+//! The evaluation protocols of the paper (TACL, section
+//! "Evaluation"; docs/evaluation.md) and the construction of their trials. Every trial
 //! is a trajectory in world metres with the labels its protocol groups by;
 //! success is always trajectory-level (every waypoint reached).
 

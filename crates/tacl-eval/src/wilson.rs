@@ -58,7 +58,8 @@ impl Rate {
 }
 
 /// Wilson score interval of `k` successes in `n` trials at normal quantile
-/// `z`; `(0, 1)` when `n = 0`.
+/// `z`; `(0, 1)` when `n = 0`. The ends at `k = 0` and `k = n` are exactly 0
+/// and 1: the formula gives them only up to rounding (2.8e-17 at 0 of 3).
 pub fn wilson(k: u64, n: u64, z: f64) -> (f64, f64) {
     if n == 0 {
         return (0.0, 1.0);
@@ -69,5 +70,37 @@ pub fn wilson(k: u64, n: u64, z: f64) -> (f64, f64) {
     let denom = 1.0 + z2 / n_f;
     let centre = (p + z2 / (2.0 * n_f)) / denom;
     let half = z * (p * (1.0 - p) / n_f + z2 / (4.0 * n_f * n_f)).sqrt() / denom;
-    ((centre - half).max(0.0), (centre + half).min(1.0))
+    let low = if k == 0 {
+        0.0
+    } else {
+        (centre - half).max(0.0)
+    };
+    let high = if k == n {
+        1.0
+    } else {
+        (centre + half).min(1.0)
+    };
+    (low, high)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_ends_at_none_and_all_successes_are_exact() {
+        for n in [1, 3, 7, 160, 640, 100_000] {
+            let none = Rate::new(0, n);
+            assert_eq!(none.ci_low, 0.0, "0 of {n}");
+            assert!(none.ci_high > 0.0 && none.ci_high < 1.0);
+            let all = Rate::new(n, n);
+            assert_eq!(all.ci_high, 1.0, "{n} of {n}");
+            assert!(all.ci_low > 0.0 && all.ci_low < 1.0);
+            // Mirror images of each other.
+            assert!((none.ci_high - (1.0 - all.ci_low)).abs() < 1e-15);
+        }
+        // 0 of 3: [0, 56.1 %].
+        let r = Rate::new(0, 3);
+        assert!((r.ci_high - 0.5615).abs() < 1e-4, "{}", r.ci_high);
+    }
 }

@@ -8,6 +8,9 @@ use std::path::Path;
 use tacl_eval::{EvalOptions, Protocol, ProtocolConfig, evaluate};
 use tacl_train::{TrainConfig, TrainOptions, train};
 
+/// One training at a time: libtorch's seed and generator are the process's.
+static TORCH: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 fn tiny() -> TrainConfig {
     toml::from_str(
         r#"
@@ -73,6 +76,7 @@ fn outcome_within(dir: &Path, episode_length_s: Option<f64>) -> serde_json::Valu
         num_threads: 1,
         seed: 1,
         progress: false,
+        action_delay_steps: None,
     };
     let r = evaluate(dir, None, Protocol::RandomFeasible, &opts).unwrap();
     let mut v = serde_json::to_value(&r).unwrap();
@@ -83,6 +87,7 @@ fn outcome_within(dir: &Path, episode_length_s: Option<f64>) -> serde_json::Valu
 
 #[test]
 fn a_run_with_its_own_robot_trains_resumes_and_evaluates_with_it() {
+    let _torch = TORCH.lock().unwrap_or_else(|e| e.into_inner());
     tacl_learn::tch::set_num_threads(1);
     let root = tempfile::tempdir().unwrap();
     let heavy_xml = tacl_sim::robot::GO2_MJCF.replacen("mass=\"6.921\"", "mass=\"9.5\"", 1);
@@ -173,4 +178,46 @@ fn a_run_with_its_own_robot_trains_resumes_and_evaluates_with_it() {
     };
     let e = e.to_string();
     assert!(e.contains("robot.xml"), "{e}");
+}
+
+#[test]
+fn evaluation_takes_the_action_delay_each_checkpoint_trained_with() {
+    let _torch = TORCH.lock().unwrap_or_else(|e| e.into_inner());
+    tacl_learn::tch::set_num_threads(1);
+    let root = tempfile::tempdir().unwrap();
+    let run = root.path().join("delayed");
+    let mut cfg = tiny();
+    // Iterations 0-2 without the delay, iteration 3 with one step.
+    cfg.runner.action_delay_from_iteration = 3;
+    train(Some(&cfg), &run, &TrainOptions::default()).unwrap();
+    let delays: Vec<u64> = logs(&run)
+        .iter()
+        .map(|l| l["train"]["action_delay_steps"].as_u64().unwrap())
+        .collect();
+    assert_eq!(delays, [0, 0, 0, 1]);
+    let opts = |d: Option<usize>| EvalOptions {
+        protocol: ProtocolConfig {
+            random_trials: 8,
+            ..Default::default()
+        },
+        num_envs: 8,
+        num_threads: 1,
+        seed: 1,
+        progress: false,
+        action_delay_steps: d,
+    };
+    let at = |it: u64, d: Option<usize>| {
+        let r = evaluate(&run, Some(it), Protocol::RandomFeasible, &opts(d)).unwrap();
+        let mut v = serde_json::to_value(&r).unwrap();
+        v.as_object_mut().unwrap().remove("wall_s");
+        v
+    };
+    // Checkpoint 2 last trained without the delay, checkpoint 4 with it.
+    let (two, four) = (at(2, None), at(4, None));
+    assert_eq!(two["action_delay_steps"], 0);
+    assert_eq!(four["action_delay_steps"], 1);
+    // The default is the explicit setting's trials exactly.
+    assert_eq!(four, at(4, Some(1)));
+    assert_eq!(two, at(2, Some(0)));
+    assert_eq!(at(4, Some(0))["action_delay_steps"], 0);
 }

@@ -297,7 +297,14 @@ impl ExperimentConfig {
                 ));
             }
         }
-        for m in &self.methods {
+        for (i, m) in self.methods.iter().enumerate() {
+            // A repeat would train one run and pool its trials twice.
+            if self.methods[..i].contains(m) {
+                return Err(ExperimentError::config(
+                    "methods",
+                    format!("`{m}` is listed twice; list each method once"),
+                ));
+            }
             if !METHODS.contains(m) {
                 return Err(ExperimentError::config(
                     "methods",
@@ -310,6 +317,14 @@ impl ExperimentConfig {
         }
         if self.seeds.is_empty() {
             return Err(ExperimentError::config("seeds", "at least one seed"));
+        }
+        for (i, s) in self.seeds.iter().enumerate() {
+            if self.seeds[..i].contains(s) {
+                return Err(ExperimentError::config(
+                    "seeds",
+                    format!("seed {s} is listed twice; list each seed once"),
+                ));
+            }
         }
         if !(1..=10_000_000_000_000).contains(&self.env_steps) {
             return Err(ExperimentError::config(
@@ -361,12 +376,13 @@ impl ExperimentConfig {
                 format!("`{h}` is not one of `protocols`"),
             ));
         }
-        if !(1..=65536).contains(&self.eval_envs) {
+        if !(1..=tacl_sim::MAX_ENVS).contains(&self.eval_envs) {
             return Err(ExperimentError::config(
                 "eval_envs",
                 format!(
-                    "{} is out of range; the range is [1, 65536]",
-                    self.eval_envs
+                    "{} is out of range; the range is [1, {}]",
+                    self.eval_envs,
+                    tacl_sim::MAX_ENVS
                 ),
             ));
         }
@@ -426,6 +442,28 @@ impl ExperimentConfig {
             plain: false,
         });
         plain.chain(variants).collect()
+    }
+
+    /// The CPU kernels of the runs (`runner.cpu_kernels`): one process runs
+    /// one kind, so every arm must name the same.
+    pub fn cpu_kernels(&self) -> Result<tacl_learn::CpuKernels> {
+        let runs = self.runs()?;
+        let first = runs.first().map(|r| r.config.runner.cpu_kernels);
+        for r in &runs {
+            if Some(r.config.runner.cpu_kernels) != first {
+                return Err(ExperimentError::config(
+                    "train.runner.cpu_kernels",
+                    format!(
+                        "`{}` runs {} kernels, `{}` {}: one experiment runs one kind",
+                        runs[0].name,
+                        runs[0].config.runner.cpu_kernels.name(),
+                        r.name,
+                        r.config.runner.cpu_kernels.name()
+                    ),
+                ));
+            }
+        }
+        Ok(first.unwrap_or_default())
     }
 
     /// The runs, in seed then arm order: a study cut short still compares

@@ -264,6 +264,7 @@ fn evaluate_run(
             num_threads: opts.eval_threads.unwrap_or(r.config.runner.num_threads),
             seed: cfg.eval_seed,
             progress: opts.progress,
+            action_delay_steps: None,
         };
         let rep = evaluate(&dir, Some(it), p, &eval)?;
         eprintln!(

@@ -409,6 +409,21 @@ fn bad_experiment_files_name_the_field() {
         let e = e.to_string();
         assert!(e.contains(field) && e.contains(says), "{e}");
     }
+    // A repeated seed or method would train one run and pool its trials twice.
+    let e = ExperimentConfig::parse("seeds = [1, 2, 1]", d)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("seeds") && e.contains("seed 1 is listed twice"),
+        "{e}"
+    );
+    let e = ExperimentConfig::parse("methods = [\"randst\", \"randst\"]", d)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("methods") && e.contains("`randst` is listed twice"),
+        "{e}"
+    );
     let twice = "[[variants]]\nname = \"a\"\nmethod = \"tacl\"\n".repeat(2);
     let e = ExperimentConfig::parse(&twice, d).unwrap_err().to_string();
     assert!(e.contains("variants[1].name") && e.contains("taken"), "{e}");

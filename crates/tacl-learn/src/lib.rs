@@ -6,7 +6,8 @@
 //! * [`storage`]: rollout storage, time-out bootstrap and GAE;
 //! * [`ppo`]: the update;
 //! * [`student`]: the depth student's encoder and DAgger loss (stage 2);
-//! * [`denormal`]: flushing denormal floats to zero.
+//! * [`denormal`]: flushing denormal floats to zero;
+//! * [`kernels`]: which CPU kernels libtorch runs, and the portable ones.
 
 #![warn(missing_docs)]
 
@@ -15,6 +16,7 @@ pub mod denormal;
 pub mod error;
 pub mod export;
 pub mod export_student;
+pub mod kernels;
 pub mod modules;
 mod onnx_graph;
 pub mod optim;
@@ -23,6 +25,7 @@ pub mod storage;
 pub mod student;
 
 pub use error::{LearnError, Result};
+pub use kernels::{CpuKernels, CpuRecord};
 pub use modules::{ActorCritic, Estimator, ObsLayout, PolicyConfig};
 pub use ppo::{Ppo, PpoConfig, UpdateStats, load_weights, read_checked};
 pub use storage::{RolloutStorage, Transition};

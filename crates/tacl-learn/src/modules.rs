@@ -80,7 +80,7 @@ impl Default for PolicyConfig {
 impl PolicyConfig {
     /// Checks every field against its range for an observation of `layout`,
     /// before any network is built.
-    pub fn validate(&self, layout: &ObsLayout) -> crate::Result<()> {
+    pub fn validate(&self, layout: &ObsLayout, num_actions: usize) -> crate::Result<()> {
         let bad = |field: &str, reason: String| crate::LearnError::Config {
             field: format!("policy.{field}"),
             reason,
@@ -118,8 +118,80 @@ impl PolicyConfig {
                 format!("{} is outside the range (0, 1]", self.actor_output_gain),
             ));
         }
+        // Each list within its range can still ask for more than any machine
+        // holds (8 layers of 4096 units: 10^8 parameters a network).
+        let n = self.parameters(layout, num_actions) + self.estimator_parameters(layout);
+        if n > MAX_NETWORK_PARAMETERS {
+            return Err(bad(
+                "(network sizes)",
+                format!(
+                    "the actor-critic and estimator have {n} parameters; the limit is \
+                     {MAX_NETWORK_PARAMETERS} (the reference's have {})",
+                    PolicyConfig::default().parameters(layout, num_actions)
+                        + PolicyConfig::default().estimator_parameters(layout)
+                ),
+            ));
+        }
         Ok(())
     }
+
+    /// Parameters of the actor-critic these sizes build for `layout` and
+    /// `num_actions` (every weight, bias and the std), as [`ActorCritic::new`]
+    /// lays them out.
+    pub fn parameters(&self, layout: &ObsLayout, num_actions: usize) -> u64 {
+        let l = |n: usize| n as u64;
+        let last = |v: &[i64]| v.last().map_or(0, |&x| x as u64);
+        let mut n = 0;
+        let scan_latent = if layout.n_scan > 0 {
+            n += mlp_parameters(l(layout.n_scan), &self.scan_encoder, None);
+            last(&self.scan_encoder)
+        } else {
+            0
+        };
+        let priv_latent = if layout.n_priv_latent > 0 {
+            n += mlp_parameters(l(layout.n_priv_latent), &self.priv_encoder, None);
+            if layout.history_len >= 4 {
+                let (p, len) = (l(layout.n_proprio), l(layout.history_len));
+                let l2 = (len - 4) / 2;
+                n += p * 30 + 30 + 30 * 20 * 4 + 20 + 20 * 10 * 2 + 10;
+                n += 10 * l2 * last(&self.priv_encoder) + last(&self.priv_encoder);
+            }
+            last(&self.priv_encoder)
+        } else {
+            0
+        };
+        let backbone_in =
+            l(layout.n_proprio) + scan_latent + l(layout.n_priv_explicit) + priv_latent;
+        n += mlp_parameters(backbone_in, &self.actor_hidden, Some(l(num_actions)));
+        n += mlp_parameters(l(layout.num_obs()), &self.critic_hidden, Some(1));
+        n + l(num_actions)
+    }
+
+    /// Parameters of the estimator these sizes build for `layout`.
+    pub fn estimator_parameters(&self, layout: &ObsLayout) -> u64 {
+        mlp_parameters(
+            layout.n_proprio as u64,
+            &self.estimator_hidden,
+            Some(layout.n_priv_explicit as u64),
+        )
+    }
+}
+
+/// The most parameters the networks of one configuration may have: 10^8,
+/// 0.4 GB of weights and about four times that while training (gradients
+/// and the optimiser's moments); the reference's teacher has 0.7 M and its
+/// depth student 8.9 M.
+pub const MAX_NETWORK_PARAMETERS: u64 = 100_000_000;
+
+/// Weights and biases of the linear layers `input -> sizes.. -> out`.
+pub(crate) fn mlp_parameters(input: u64, sizes: &[i64], out: Option<u64>) -> u64 {
+    let mut d = input;
+    let mut n = 0u64;
+    for h in sizes.iter().map(|&h| h as u64).chain(out) {
+        n = n.saturating_add(d.saturating_mul(h).saturating_add(h));
+        d = h;
+    }
+    n
 }
 
 fn mlp(

@@ -1,5 +1,5 @@
-//! The depth student of Extreme Parkour's stage 2 (../shared/reference/
-//! extreme-parkour-student.md, sections 5-7): a depth backbone (two
+//! The depth student of Extreme Parkour's stage 2 (Extreme Parkour's
+//! `depth_backbone.py` and `learn_vision`): a depth backbone (two
 //! convolutions, then a 32-value latent), combined with proprioception and
 //! fed to a GRU whose output is the scan latent the actor takes in place of
 //! the height-scan encoder's, and the two yaw errors the teacher reads from
@@ -86,7 +86,40 @@ impl StudentConfig {
                 format!("{a}..{b}: need two columns within the {n_proprio} of proprioception"),
             );
         }
+        // Each size within its range can still ask for more than any machine
+        // holds: a 512 x 512 image into 4096 units is 1.7 10^10 parameters.
+        let n = self.parameters(n_proprio);
+        let max = crate::modules::MAX_NETWORK_PARAMETERS;
+        if n > max {
+            return bad(
+                "(network sizes)",
+                format!(
+                    "image_px {h} x {w}, backbone_hidden {}, latent {}, combine_hidden {} and \
+                     gru_hidden {} make an encoder of {n} parameters; the limit is {max} (the \
+                     reference's has {}); reduce image_px or backbone_hidden",
+                    self.backbone_hidden,
+                    self.latent,
+                    self.combine_hidden,
+                    self.gru_hidden,
+                    StudentConfig::default().parameters(n_proprio)
+                ),
+            );
+        }
         Ok(())
+    }
+
+    /// Parameters of the encoder these sizes build ([`DepthEncoder::new`]).
+    pub fn parameters(&self, n_proprio: i64) -> u64 {
+        use crate::modules::mlp_parameters;
+        let u = |v: i64| v.max(0) as u64;
+        let (z, g) = (u(self.latent), u(self.gru_hidden));
+        let convs = (25 * 32 + 32) + (32 * 64 * 9 + 64);
+        let backbone = mlp_parameters(u(self.conv_out()), &[self.backbone_hidden], Some(z));
+        let combine = mlp_parameters(z + u(n_proprio), &[self.combine_hidden], Some(z));
+        // PyTorch's GRU: three gates, input and hidden weights, two biases each.
+        let gru = 3 * (z * g + g * g + 2 * g);
+        let head = g * (z + 2) + z + 2;
+        convs + backbone + combine + gru + head
     }
 
     /// Values after the second convolution and flatten.

@@ -68,17 +68,20 @@ impl Replay {
         trajectory: Option<&Path>,
         seed: u64,
     ) -> Result<Self> {
-        let (run, student) = if tacl_distill::run_dir::is_distill_run(run_dir) {
+        let (run, student, action_delay) = if tacl_distill::run_dir::is_distill_run(run_dir) {
             let s = tacl_distill::eval::load_student(run_dir, checkpoint)?;
+            let delay = s.config.action_delay(&s.teacher);
             let parts = StudentParts {
                 student: s.student,
                 camera: s.config.camera,
                 learn: s.config.learn,
                 iteration: s.state.iteration,
             };
-            (s.teacher, Some(parts))
+            (s.teacher, Some(parts), delay)
         } else {
-            (tacl_train::export::load_run(run_dir, checkpoint)?, None)
+            let run = tacl_train::export::load_run(run_dir, checkpoint)?;
+            let delay = run.config.trained_action_delay(run.iteration);
+            (run, None, delay)
         };
         let terrain = tacl_train::terrain::load_terrain(&run.config)?;
         let (map, trials, what) = match trajectory {
@@ -89,6 +92,7 @@ impl Replay {
                     num_threads: 1,
                     seed,
                     progress: false,
+                    action_delay_steps: None,
                 };
                 let (map, trials) = tacl_eval::eval::build_trials(protocol, &run, &terrain, &opts)?;
                 (map, trials, format!("{protocol} trial"))
@@ -113,7 +117,9 @@ impl Replay {
                 (terrain.map.clone(), trials, format!("{name} trajectory"))
             }
         };
-        let env = protocol_config.trial_env(run.config.effective_env());
+        let mut env = protocol_config.trial_env(run.config.effective_env());
+        // The delay the checkpoint last trained with, as `tacl eval` uses.
+        env.control.action_delay_steps = action_delay;
         Ok(Self {
             run,
             student,
@@ -132,6 +138,24 @@ impl Replay {
         if let Some(s) = &mut self.student {
             s.learn.yaw_source = yaw;
         }
+    }
+
+    /// Replays with an action delay of `steps` policy steps instead of the
+    /// checkpoint's own; range [0, 7].
+    pub fn set_action_delay(&mut self, steps: usize) -> Result<()> {
+        if steps > 7 {
+            return Err(RenderError::Config {
+                field: "--action-delay".into(),
+                reason: format!("{steps} steps is outside [0, 7]"),
+            });
+        }
+        self.env.control.action_delay_steps = steps;
+        Ok(())
+    }
+
+    /// The action delay of the replay, policy steps.
+    pub fn action_delay_steps(&self) -> usize {
+        self.env.control.action_delay_steps
     }
 
     /// The trials, as `tacl eval` numbers them.

@@ -36,6 +36,9 @@ pub struct TrialVideo {
     pub protocol_config: ProtocolConfig,
     /// Seed of the trials and the environment.
     pub seed: u64,
+    /// The action delay, policy steps; none: the one the checkpoint last
+    /// trained with (as `tacl eval`).
+    pub action_delay_steps: Option<usize>,
     /// The MP4.
     pub out: PathBuf,
     /// Frame size, pixels (even, within the model's offscreen buffer).
@@ -71,7 +74,7 @@ pub struct Rendered {
 /// Renders the trial `a` names into `a.out`.
 pub fn render_trial(a: &TrialVideo) -> Result<Rendered> {
     check_output(a)?;
-    let r = Replay::open(
+    let mut r = Replay::open(
         &a.run,
         a.checkpoint,
         a.protocol,
@@ -79,6 +82,9 @@ pub fn render_trial(a: &TrialVideo) -> Result<Rendered> {
         a.trajectory.as_deref(),
         a.seed,
     )?;
+    if let Some(d) = a.action_delay_steps {
+        r.set_action_delay(d)?;
+    }
     r.render(a.trial, a)
 }
 

@@ -1,5 +1,5 @@
 //! The curriculum map against the per-level tables of
-//! ../shared/reference/extreme-parkour-teacher.md section 1.5, and the geometry
+//! Extreme Parkour's `legged_gym/utils/terrain.py` (commit d2ffe27), and the geometry
 //! the generators write.
 
 use tacl_terrain::generate::hcl::gap::GapParams;

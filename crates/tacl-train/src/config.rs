@@ -38,6 +38,9 @@ pub struct TrainConfig {
     pub curriculum: tacl_curriculum::tacl::TaclConfig,
     /// The robot (the built-in Go2 by default).
     pub robot: RobotConfig,
+    /// Written by the run at its start (a value given is replaced): the CPU
+    /// kernels libtorch ran, so that a user can see why two runs differ.
+    pub cpu: tacl_learn::CpuRecord,
 }
 
 /// The robot of a run.
@@ -137,6 +140,13 @@ pub struct RunnerConfig {
     pub device: String,
     /// Show the progress bar (also off when stderr is not a terminal).
     pub progress: bool,
+    /// CPU kernels of the tensor operations: `native` (the fastest this CPU
+    /// has; a run repeats on CPUs of the same kind only) or `portable` (one
+    /// path every x86-64 CPU runs, so a run repeats on any of them, at the
+    /// speed cost in docs/BENCHMARKS.md). `tacl` starts itself again with
+    /// the variables portable needs; a program using the library sets them
+    /// before its first tensor operation (docs/learning.md).
+    pub cpu_kernels: tacl_learn::CpuKernels,
     /// Start a new run from these policy weights (a checkpoint's
     /// `policy.safetensors` of the same network shape; relative to the
     /// configuration file) instead of a random initialisation; the optimiser
@@ -162,6 +172,7 @@ impl Default for RunnerConfig {
             episode_window: 100,
             device: "auto".into(),
             progress: true,
+            cpu_kernels: tacl_learn::CpuKernels::Native,
             init_policy: None,
         }
     }
@@ -279,8 +290,8 @@ impl TrainConfig {
         let r = &self.runner;
         check(
             "runner.num_envs",
-            (1..=65536).contains(&r.num_envs),
-            "[1, 65536]",
+            (1..=tacl_sim::MAX_ENVS).contains(&r.num_envs),
+            &format!("[1, {}]", tacl_sim::MAX_ENVS),
             r.num_envs,
         )?;
         check(
@@ -406,7 +417,7 @@ impl TrainConfig {
             .map_err(|e| TrainError::config("env", e))?;
         self.ppo.validate().map_err(|e| learner_field("ppo", e))?;
         self.policy
-            .validate(&teacher_obs_layout())
+            .validate(&teacher_obs_layout(), tacl_sim::robot::NUM_JOINTS)
             .map_err(|e| learner_field("policy", e))?;
         self.curriculum
             .validate()
@@ -431,6 +442,29 @@ impl TrainConfig {
             Some(p) => {
                 tacl_sim::RobotSpec::from_file(p).map_err(|e| TrainError::config("robot.mjcf", e))
             }
+        }
+    }
+
+    /// The action delay, in policy steps, of the rollouts of iteration `it`
+    /// (0-based): the configured `env.control.action_delay_steps`, and at
+    /// least one step from `runner.action_delay_from_iteration` on.
+    pub fn action_delay_at(&self, it: u64) -> usize {
+        let from = self.runner.action_delay_from_iteration;
+        let configured = self.env.control.action_delay_steps;
+        if from > 0 && it >= from {
+            configured.max(1)
+        } else {
+            configured
+        }
+    }
+
+    /// The action delay a checkpoint after `iterations` iterations last
+    /// trained with (its last iteration's; the configured one before any):
+    /// what evaluating, replaying or distilling it uses by default.
+    pub fn trained_action_delay(&self, iterations: u64) -> usize {
+        match iterations {
+            0 => self.env.control.action_delay_steps,
+            n => self.action_delay_at(n - 1),
         }
     }
 

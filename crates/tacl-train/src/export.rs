@@ -4,6 +4,7 @@ use std::path::{Path, PathBuf};
 
 use tacl_learn::Ppo;
 use tacl_learn::tch::Device;
+use tacl_sim::obs;
 
 use crate::checkpoint::Checkpoints;
 use crate::config::TrainConfig;
@@ -26,9 +27,16 @@ pub struct LoadedRun {
 pub fn load_run(run_dir: &Path, iteration: Option<u64>) -> Result<LoadedRun> {
     let cfg_path = run_dir.join("config.toml");
     if !cfg_path.is_file() {
+        let reason = if !run_dir.exists() {
+            "no such folder"
+        } else if !run_dir.is_dir() {
+            "not a folder (a run is a folder holding config.toml)"
+        } else {
+            "not a run folder (config.toml is missing)"
+        };
         return Err(TrainError::Checkpoint {
             path: run_dir.to_path_buf(),
-            reason: "not a run folder (config.toml is missing)".into(),
+            reason: reason.into(),
         });
     }
     let config = TrainConfig::load(&cfg_path)?;
@@ -138,6 +146,27 @@ pub fn write_onnx(
             "FR_hip FR_thigh FR_calf FL_hip FL_thigh FL_calf RR_hip RR_thigh RR_calf RL_hip RL_thigh RL_calf"
                 .to_string(),
         ),
+        // The observation entry by entry, as docs/simulation.md lists it.
+        (
+            "tacl.proprio_entries".to_string(),
+            obs::proprio_names().join(" "),
+        ),
+        (
+            "tacl.height_scan".to_string(),
+            format!(
+                "clip(base_z - 0.3 - h, -1, 1) at base-yaw-frame points, x outer: x_m {:?} y_m {:?}",
+                obs::SCAN_X_M,
+                obs::SCAN_Y_M
+            ),
+        ),
+        (
+            "tacl.history".to_string(),
+            format!(
+                "{} proprio frames, oldest first, delta yaws zeroed",
+                obs::HISTORY_LEN
+            ),
+        ),
+        ("tacl.obs_clip".to_string(), obs::CLIP_OBS.to_string()),
     ]);
     let bytes = tacl_learn::export::actor_onnx(ppo, &meta)?;
     if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {

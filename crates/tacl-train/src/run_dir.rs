@@ -12,6 +12,9 @@ use crate::error::{Result, TrainError};
 /// the run was started with. Returns the configuration to use.
 pub fn prepare_run_dir(cfg: Option<&TrainConfig>, out: &Path, resume: bool) -> Result<TrainConfig> {
     let saved = out.join("config.toml");
+    if let Some(c) = cfg {
+        check_kernels(c, None)?;
+    }
     if resume {
         if !saved.is_file() {
             return Err(TrainError::Checkpoint {
@@ -20,6 +23,8 @@ pub fn prepare_run_dir(cfg: Option<&TrainConfig>, out: &Path, resume: bool) -> R
             });
         }
         let run_cfg = TrainConfig::load(&saved)?;
+        check_kernels(&run_cfg, Some(&saved))?;
+        warn_other_kernels(&run_cfg.cpu, out);
         if let Some(c) = cfg {
             // Paths compare as the files they name (`out/../x` is `x`).
             let mut a = c.with_canonical_paths();
@@ -32,6 +37,7 @@ pub fn prepare_run_dir(cfg: Option<&TrainConfig>, out: &Path, resume: bool) -> R
             a.runner.max_env_steps = 0;
             b.runner.max_env_steps = 0;
             a.runner.progress = b.runner.progress;
+            a.cpu = b.cpu.clone();
             // The robot and the initial policy are the run's copies: the
             // same when the files given hold the same bytes.
             if same_bytes(&a.robot.mjcf, &b.robot.mjcf) {
@@ -67,9 +73,60 @@ pub fn prepare_run_dir(cfg: Option<&TrainConfig>, out: &Path, resume: bool) -> R
     }
     std::fs::create_dir_all(out).map_err(|e| TrainError::io(out, e))?;
     let mut run_cfg = cfg.clone();
+    run_cfg.cpu = tacl_learn::CpuRecord::current();
     keep_own_files(&mut run_cfg, out)?;
     write_config(&run_cfg, out)?;
     Ok(run_cfg)
+}
+
+/// Saves a resume's stopping rules in the run's config.toml, as a start's
+/// are, so that a later resume without them keeps them. Called once the
+/// resume point has loaded: a refused resume leaves the run as it was.
+pub fn record_resume_rules(cfg: &TrainConfig, out: &Path) -> Result<()> {
+    let saved = TrainConfig::load(&out.join("config.toml"))?;
+    if saved != *cfg {
+        write_config(cfg, out)?;
+    }
+    Ok(())
+}
+
+/// Refuses `runner.cpu_kernels = "portable"` in a process that did not
+/// start with its environment: libtorch has read its variables by now.
+fn check_kernels(cfg: &TrainConfig, file: Option<&Path>) -> Result<()> {
+    let missing = cfg.runner.cpu_kernels.missing_env();
+    if missing.is_empty() {
+        return Ok(());
+    }
+    let vars: Vec<String> = missing.iter().map(|(k, v)| format!("{k}={v}")).collect();
+    Err(TrainError::Config {
+        file: file.map(Path::to_path_buf),
+        field: "runner.cpu_kernels".into(),
+        reason: format!(
+            "\"portable\" needs the process to start with {} (the tacl program sets them \
+             itself; a program using the library must set them before its first tensor \
+             operation)",
+            vars.join(" ")
+        ),
+    })
+}
+
+/// Says so when a resume runs other CPU kernels than the run's start did:
+/// the resumed part then differs from what the first machine would compute.
+fn warn_other_kernels(started: &tacl_learn::CpuRecord, out: &Path) {
+    if started.cpu_capability.is_empty() {
+        return;
+    }
+    let now = tacl_learn::CpuRecord::current();
+    if !now.same_kernels(started) {
+        eprintln!(
+            "warning: {} started on {}; this machine runs {}: from here on the run is not the \
+             one the first machine would compute (runner.cpu_kernels = \"portable\" repeats \
+             across CPUs)",
+            out.display(),
+            started.summary(),
+            now.summary()
+        );
+    }
 }
 
 /// Writes `cfg` as `dir`'s `config.toml`, its paths relative to `dir`: a run

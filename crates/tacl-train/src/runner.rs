@@ -22,7 +22,7 @@ use crate::error::{Result, TrainError};
 use crate::logger::Logger;
 use crate::metrics::{EpisodeStat, MetricsRecord, PerfMetrics, RolloutMetrics, mean};
 use crate::policy::{new_learner, obs_layout};
-use crate::run_dir::{StartGuard, prepare_run_dir};
+use crate::run_dir::{StartGuard, prepare_run_dir, record_resume_rules};
 use crate::seeds::{self, derive_seed};
 use crate::tasks::TrainingTasks;
 use crate::terrain::{Terrain, load_terrain};
@@ -40,6 +40,10 @@ pub struct TrainSummary {
     pub checkpoint: PathBuf,
     /// Mean waypoint completion over the last episode window.
     pub waypoint_completion: f64,
+    /// The budget that ended this call (a stopping rule and its value).
+    pub stopped_by: String,
+    /// Iterations this call ran (0 when the run's budget was already spent).
+    pub iterations_this_call: u64,
 }
 
 /// Options of one call.
@@ -80,10 +84,31 @@ fn budget_spent(
     state: &RunnerState,
     since_start: u64,
 ) -> bool {
-    state.iteration >= r.max_iterations
-        || (r.max_env_steps > 0 && state.env_steps >= r.max_env_steps)
-        || (r.max_wall_s > 0.0 && state.wall_s >= r.max_wall_s)
-        || (opts.stop_after > 0 && since_start >= opts.stop_after)
+    stop_reason(r, opts, state, since_start).is_some()
+}
+
+/// Which budget, if any, is spent: the first of the stopping rules that holds,
+/// named by its setting and value.
+fn stop_reason(
+    r: &RunnerConfig,
+    opts: &TrainOptions,
+    state: &RunnerState,
+    since_start: u64,
+) -> Option<String> {
+    if state.iteration >= r.max_iterations {
+        Some(format!("runner.max_iterations = {}", r.max_iterations))
+    } else if r.max_env_steps > 0 && state.env_steps >= r.max_env_steps {
+        Some(format!("runner.max_env_steps = {}", r.max_env_steps))
+    } else if r.max_wall_s > 0.0 && state.wall_s >= r.max_wall_s {
+        Some(format!(
+            "runner.max_wall_s = {} (the run's wall time is {:.1} s)",
+            r.max_wall_s, state.wall_s
+        ))
+    } else if opts.stop_after > 0 && since_start >= opts.stop_after {
+        Some(format!("{} iterations of this call", opts.stop_after))
+    } else {
+        None
+    }
 }
 
 /// Trains with the task source `make_tasks` builds.
@@ -104,6 +129,9 @@ pub fn train_with(
         // Before anything is written: every rank refuses the same way.
         dist::envs_of_rank(c, &*comm)?;
     }
+    // A new run loads the initial policy the configuration names (its copy
+    // in the run folder holds the same bytes): errors name the user's file.
+    let given_init = cfg.and_then(|c| c.runner.init_policy.clone());
     let mut guard = StartGuard::new(out, !opts.resume && root);
     let cfg = dist::root_config(&*comm, || prepare_run_dir(cfg, out, opts.resume))?;
     let r = &cfg.runner;
@@ -141,9 +169,12 @@ pub fn train_with(
     } else {
         None
     };
+    if opts.resume && root {
+        record_resume_rules(&cfg, out)?;
+    }
     if let Some(s) = resumed {
         state = s;
-    } else if let Some(p) = &r.init_policy {
+    } else if let Some(p) = given_init.as_ref().or(r.init_policy.as_ref()) {
         ppo.load_weights(p)?;
         if root {
             eprintln!("initial policy from {}", p.display());
@@ -179,8 +210,8 @@ pub fn train_with(
         tch::manual_seed(
             rank_seed(derive_seed(cfg.seed, seeds::TORCH, it), rank) as i64 & i64::MAX,
         );
-        let delay = r.action_delay_from_iteration > 0 && it >= r.action_delay_from_iteration;
-        env.set_action_delay(usize::from(delay));
+        let delay = cfg.action_delay_at(it);
+        env.set_action_delay(delay);
         let hist = ppo.is_dagger_iteration(it);
         let mut step_rewards = 0.0f64;
         let mut segments = (0usize, 0usize);
@@ -251,7 +282,7 @@ pub fn train_with(
                 mean_step_reward: step_rewards / steps as f64,
                 segment_success: (segments.1 > 0).then(|| segments.0 as f64 / segments.1 as f64),
                 segments: segments.1,
-                action_delay_steps: usize::from(delay),
+                action_delay_steps: delay,
             },
             PerfMetrics {
                 steps_per_s: steps as f64 / iter_s,
@@ -311,6 +342,8 @@ pub fn train_with(
         checkpoint: last_ckpt,
         waypoint_completion: mean(window.iter().map(|e| e.waypoint_completion as f64))
             .unwrap_or(0.0),
+        stopped_by: stop_reason(r, opts, &state, it - start_it).unwrap_or_default(),
+        iterations_this_call: it - start_it,
     })
 }
 

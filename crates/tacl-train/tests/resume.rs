@@ -151,9 +151,15 @@ fn non_finite_weights_are_refused_by_tensor_and_a_failed_start_leaves_nothing() 
     // folder is gone again (a corrected rerun is not refused).
     let b = root.path().join("b");
     let mut with_init = cfg.clone();
-    with_init.runner.init_policy = Some(nan_file);
+    with_init.runner.init_policy = Some(nan_file.clone());
     let e = run(Some(&with_init), &b, false).err().unwrap().to_string();
     assert!(e.contains(&name), "{e}");
+    // Named as the file configured, not as the run folder's copy that the
+    // failed start removes.
+    assert!(
+        e.contains(&nan_file.display().to_string()) && !e.contains("initial-policy"),
+        "{e}"
+    );
     assert!(!b.exists(), "a failed start left {}", b.display());
 
     // A folder that existed keeps what it held, and only that.

@@ -107,8 +107,11 @@ fn a_resumed_run_reproduces_the_uninterrupted_run() {
     ] {
         assert!(text.contains(tag), "no `{tag}` in the event file");
     }
-    // The effective configuration is saved and reads back the same.
-    let saved = TrainConfig::load(&a.join("config.toml")).unwrap();
+    // The effective configuration is saved and reads back the same, with the
+    // CPU kernels it ran on.
+    let mut saved = TrainConfig::load(&a.join("config.toml")).unwrap();
+    assert_eq!(saved.cpu, tacl_learn::CpuRecord::current());
+    saved.cpu = cfg.cpu.clone();
     assert_eq!(saved, cfg);
 }
 
@@ -149,4 +152,70 @@ fn a_new_run_refuses_a_folder_that_holds_one_and_bad_fields_are_named() {
     let p = write("method.toml", "[tasks]\nsource = \"magic\"\n");
     let e = TrainConfig::load(&p).unwrap_err().to_string();
     assert!(e.contains("tasks.source") && e.contains("randst"), "{e}");
+}
+
+#[test]
+fn the_action_delay_schedule_counts_iterations_done() {
+    let mut c = tacl_train::TrainConfig::default();
+    c.runner.action_delay_from_iteration = 8000;
+    assert_eq!(c.action_delay_at(7999), 0);
+    assert_eq!(c.action_delay_at(8000), 1);
+    // A checkpoint after n iterations last trained with iteration n - 1's.
+    assert_eq!(c.trained_action_delay(0), 0);
+    assert_eq!(c.trained_action_delay(8000), 0);
+    assert_eq!(c.trained_action_delay(8001), 1);
+    assert_eq!(c.trained_action_delay(9766), 1);
+    // A configured delay holds throughout, and at least one step after.
+    c.env.control.action_delay_steps = 2;
+    assert_eq!(c.trained_action_delay(0), 2);
+    assert_eq!(c.action_delay_at(9000), 2);
+    c.runner.action_delay_from_iteration = 0;
+    c.env.control.action_delay_steps = 0;
+    assert_eq!(c.trained_action_delay(9766), 0);
+}
+
+#[test]
+fn portable_kernels_are_refused_in_a_process_that_started_without_them() {
+    if tacl_learn::CpuKernels::Portable.missing_env().is_empty() {
+        eprintln!("this test process runs portable kernels already");
+        return;
+    }
+    let mut cfg = tiny_config();
+    cfg.runner.cpu_kernels = tacl_learn::CpuKernels::Portable;
+    let root = tempfile::tempdir().unwrap();
+    let out = root.path().join("run");
+    let e = train(Some(&cfg), &out, &TrainOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("runner.cpu_kernels") && e.contains("ATEN_CPU_CAPABILITY=default"),
+        "{e}"
+    );
+    assert!(!out.exists(), "a refused start leaves nothing behind");
+}
+
+#[test]
+fn a_new_run_records_the_kernels_it_runs() {
+    let _turn = TORCH.lock().unwrap_or_else(|e| e.into_inner());
+    let mut cfg = tiny_config();
+    cfg.runner.max_iterations = 1;
+    // A value given is the machine's business, not the user's.
+    cfg.cpu.cpu_capability = "made up".into();
+    let root = tempfile::tempdir().unwrap();
+    let out = root.path().join("run");
+    train(Some(&cfg), &out, &TrainOptions::default()).unwrap();
+    let saved = tacl_train::TrainConfig::load(&out.join("config.toml")).unwrap();
+    assert_eq!(saved.cpu, tacl_learn::CpuRecord::current());
+    assert!(
+        ["DEFAULT", "AVX2", "AVX512"].contains(&saved.cpu.cpu_capability.as_str()),
+        "{:?}",
+        saved.cpu
+    );
+    // A resume with the configuration given compares everything but it.
+    let again = TrainOptions {
+        resume: true,
+        ..Default::default()
+    };
+    cfg.runner.max_iterations = 2;
+    train(Some(&cfg), &out, &again).unwrap();
 }

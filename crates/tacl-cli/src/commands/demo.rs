@@ -43,6 +43,7 @@ pub fn run(a: &DemoArgs) -> Result<()> {
         );
     }
     let mut cfg = ExperimentConfig::parse(&toml::to_string(&table)?, &a.out)?;
+    crate::kernels::ensure(cfg.cpu_kernels()?)?;
     if let Some(s) = a.env_steps {
         cfg.env_steps = s;
         cfg.validate()?;

@@ -64,6 +64,16 @@ pub fn run(a: &DistillArgs) -> Result<()> {
         }
         c.validate()?;
     }
+    // The student runs on its teacher's kernels: a new distillation's
+    // teacher is the run named, a resumed one's is its own copy.
+    match cfg
+        .as_ref()
+        .and_then(|c| c.teacher.run.as_ref())
+        .filter(|_| !a.resume)
+    {
+        Some(t) => crate::kernels::ensure_for_run(t)?,
+        None => crate::kernels::ensure_for_run(&a.out)?,
+    }
     let opts = DistillOptions {
         resume: a.resume,
         stop_after: 0,

@@ -50,6 +50,11 @@ pub struct EvalArgs {
     /// How many trials `--video` renders. Range [1, 100].
     #[arg(long, default_value_t = 3, requires = "video")]
     pub videos: usize,
+    /// Action delay of the trials, policy steps, [0, 7]; default the one the
+    /// checkpoint last trained with (`runner.action_delay_from_iteration`;
+    /// for a student, its distillation's). The JSON records it.
+    #[arg(long)]
+    pub action_delay: Option<usize>,
 }
 
 /// The protocol sizes of `--protocol-config` (the paper's counts without one).
@@ -76,12 +81,14 @@ pub fn run(a: &EvalArgs) -> Result<()> {
         a.videos
     );
     let pc = load_protocol_config(a.protocol_config.as_deref())?;
+    crate::kernels::ensure_for_run(&a.run)?;
     let opts = EvalOptions {
         protocol: pc.clone(),
         num_envs: a.envs,
         num_threads: a.threads,
         seed: a.seed,
         progress: true,
+        action_delay_steps: a.action_delay,
     };
     let student = tacl_distill::run_dir::is_distill_run(&a.run);
     anyhow::ensure!(
@@ -144,6 +151,7 @@ pub fn run(a: &EvalArgs) -> Result<()> {
                 trajectory: None,
                 protocol_config: pc.clone(),
                 seed: a.seed,
+                action_delay_steps: Some(r.action_delay_steps),
                 out: dir.join(format!("trial-{k}.mp4")),
                 width: 480,
                 height: 360,
@@ -167,12 +175,13 @@ pub fn run(a: &EvalArgs) -> Result<()> {
 fn print_report(protocol: Protocol, run: &std::path::Path, r: &tacl_eval::EvalReport) {
     let pct = |x: f64| 100.0 * x;
     println!(
-        "{} on {} (iteration {}, {} env steps): success {:.1} % [{:.1}, {:.1}] over {} trials, \
-         waypoint completion {:.1} %, falls {:.1} %, {:.0} s",
+        "{} on {} (iteration {}, {} env steps, action delay {} steps): success {:.1} % \
+         [{:.1}, {:.1}] over {} trials, waypoint completion {:.1} %, falls {:.1} %, {:.0} s",
         protocol,
         run.display(),
         r.iteration,
         r.env_steps,
+        r.action_delay_steps,
         pct(r.success.rate),
         pct(r.success.ci_low),
         pct(r.success.ci_high),

@@ -48,6 +48,16 @@ pub struct ExperimentArgs {
 
 /// Runs `tacl experiment`.
 pub fn run(a: &ExperimentArgs) -> Result<()> {
+    let saved = a.out.join("experiment.toml");
+    let cfg = match &a.config {
+        Some(p) => ExperimentConfig::load(p)?,
+        None if saved.is_file() => ExperimentConfig::load(&saved)?,
+        None => bail!(
+            "{}: not an experiment folder (no experiment.toml); pass --config",
+            a.out.display()
+        ),
+    };
+    crate::kernels::ensure(cfg.cpu_kernels()?)?;
     let comm = tacl_dist::world();
     if let Some(n) = tacl_dist::launched_by_mpi()
         && comm.size() == 1
@@ -65,15 +75,6 @@ pub fn run(a: &ExperimentArgs) -> Result<()> {
              training is split over MPI ranks"
         );
     }
-    let saved = a.out.join("experiment.toml");
-    let cfg = match &a.config {
-        Some(p) => ExperimentConfig::load(p)?,
-        None if saved.is_file() => ExperimentConfig::load(&saved)?,
-        None => bail!(
-            "{}: not an experiment folder (no experiment.toml); pass --config",
-            a.out.display()
-        ),
-    };
     if let Some(dst) = &a.snapshot {
         for r in tacl_experiment::snapshot::snapshot(&cfg, &a.out, dst)? {
             println!("{}: checkpoints {:?}", r.name, r.checkpoints);

@@ -38,6 +38,15 @@ pub struct MapArgs {
     /// Longest side of preview.png, pixels. Range [16, 20000].
     #[arg(long, default_value_t = 2000)]
     pub preview_px: u32,
+    /// With --input: write the loaded heights, in metres as tacl reads them
+    /// (MJCF scaling applied), as a float32 `(ny, nx)` .npy with its sidecar
+    /// (origin and cell size).
+    #[arg(long, requires = "input", value_name = "FILE.npy")]
+    pub heights_npy: Option<PathBuf>,
+    /// With --input: print the height at world point `X,Y` (metres,
+    /// bilinear between samples, as the simulator's lookups); repeatable.
+    #[arg(long, requires = "input", value_name = "X,Y")]
+    pub at: Vec<String>,
 }
 
 /// The optional generator configuration file.
@@ -265,6 +274,19 @@ pub fn run(args: &MapArgs) -> Result<()> {
     );
     if let Some(input) = &args.input {
         let map = tacl_train::terrain::load_heightmap(input)?;
+        // Every argument is checked before anything is written.
+        let points = args
+            .at
+            .iter()
+            .map(|p| world_point(p, &map))
+            .collect::<Result<Vec<_>>>()?;
+        if let Some(npy) = &args.heights_npy {
+            anyhow::ensure!(
+                npy.extension().is_some_and(|e| e == "npy"),
+                "--heights-npy {}: the file name must end in .npy",
+                npy.display()
+            );
+        }
         let layers = TerrainLayers::compute(&map, &TraversabilityConfig::default())?;
         let preview_path = match &args.out {
             Some(dir) => {
@@ -281,6 +303,13 @@ pub fn run(args: &MapArgs) -> Result<()> {
         preview::save_rgb_png(&img, &preview_path)?;
         MapSummary::new(input.display().to_string(), None, &map, &layers).print();
         println!("preview      {}", preview_path.display());
+        if let Some(npy) = &args.heights_npy {
+            io::save_npy(&map, npy, NpyDtype::F32, DEFAULT_VERTICAL_SCALE_M)?;
+            println!("heights      {} (and its sidecar)", npy.display());
+        }
+        for [x, y] in points {
+            println!("height at ({x}, {y}) m: {:.4} m", map.sample_bilinear(x, y));
+        }
         return Ok(());
     }
     let preset: Preset = args.preset.as_deref().unwrap_or_default().parse()?;
@@ -295,4 +324,24 @@ pub fn run(args: &MapArgs) -> Result<()> {
     g.summary.print();
     println!("written      {}", g.out.display());
     Ok(())
+}
+
+/// Parses `--at X,Y` and refuses a point off the map, naming its extent.
+fn world_point(text: &str, map: &HeightMap) -> Result<[f32; 2]> {
+    let parsed: Option<Vec<f32>> = text
+        .split(',')
+        .map(|v| v.trim().parse::<f32>().ok().filter(|v| v.is_finite()))
+        .collect();
+    let Some([x, y]) = parsed.as_deref().and_then(|v| <[f32; 2]>::try_from(v).ok()) else {
+        bail!("--at {text}: expected two finite numbers `X,Y` in metres");
+    };
+    if !map.contains(x, y) {
+        let ([ox, oy], [ex, ey]) = (map.origin_m(), map.extent_m());
+        bail!(
+            "--at {text}: the point is off the map, which covers x [{ox}, {}] m, y [{oy}, {}] m",
+            ox + ex,
+            oy + ey
+        );
+    }
+    Ok([x, y])
 }

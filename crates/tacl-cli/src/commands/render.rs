@@ -40,6 +40,10 @@ pub struct ReplayArgs {
     /// `commanded` (as `tacl eval --student-yaw`); default the run's.
     #[arg(long)]
     pub student_yaw: Option<String>,
+    /// Action delay of the replay, policy steps, [0, 7]; default the one the
+    /// checkpoint last trained with (`runner.action_delay_from_iteration`).
+    #[arg(long)]
+    pub action_delay: Option<usize>,
 }
 
 impl ReplayArgs {
@@ -60,6 +64,9 @@ impl ReplayArgs {
         )?;
         if let Some(y) = yaw {
             r.set_student_yaw(y);
+        }
+        if let Some(d) = self.action_delay {
+            r.set_action_delay(d)?;
         }
         Ok(r)
     }
@@ -106,6 +113,7 @@ pub struct RenderArgs {
 /// Runs `tacl render`.
 pub fn run(a: &RenderArgs) -> Result<()> {
     let r = &a.replay;
+    crate::kernels::ensure_for_run(&r.run)?;
     let v = TrialVideo {
         run: r.run.clone(),
         checkpoint: r.checkpoint,
@@ -114,6 +122,7 @@ pub fn run(a: &RenderArgs) -> Result<()> {
         trajectory: r.trajectory.clone(),
         protocol_config: super::eval::load_protocol_config(r.protocol_config.as_deref())?,
         seed: r.seed,
+        action_delay_steps: r.action_delay,
         out: a.out.clone(),
         width: a.width,
         height: a.height,

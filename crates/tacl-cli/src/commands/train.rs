@@ -31,16 +31,6 @@ pub struct TrainArgs {
 
 /// Runs `tacl train`.
 pub fn run(a: &TrainArgs) -> Result<()> {
-    let comm = tacl_dist::world();
-    if let Some(n) = tacl_dist::launched_by_mpi()
-        && comm.size() == 1
-    {
-        anyhow::bail!(
-            "started as one of {n} MPI ranks, but this tacl was built without the `mpi` feature: \
-             each copy would train alone into the same folder (build with `make build-mpi` or \
-             `cargo build --release --features mpi`)"
-        );
-    }
     let mut cfg = match &a.config {
         Some(p) => Some(TrainConfig::load(p)?),
         None if a.resume => {
@@ -63,6 +53,17 @@ pub fn run(a: &TrainArgs) -> Result<()> {
             c.tasks.source = tacl_train::Method::parse(m)?;
         }
         c.validate()?;
+        crate::kernels::ensure(c.runner.cpu_kernels)?;
+    }
+    let comm = tacl_dist::world();
+    if let Some(n) = tacl_dist::launched_by_mpi()
+        && comm.size() == 1
+    {
+        anyhow::bail!(
+            "started as one of {n} MPI ranks, but this tacl was built without the `mpi` feature: \
+             each copy would train alone into the same folder (build with `make build-mpi` or \
+             `cargo build --release --features mpi`)"
+        );
     }
     let opts = TrainOptions {
         resume: a.resume,
@@ -84,5 +85,14 @@ pub fn run(a: &TrainArgs) -> Result<()> {
         100.0 * s.waypoint_completion
     );
     println!("checkpoint          {}", s.checkpoint.display());
+    if s.iterations_this_call == 0 {
+        println!(
+            "stopped by          {} before any iteration: the run's budget was already spent \
+             (raise it with --max-iterations or --max-wall-s)",
+            s.stopped_by
+        );
+    } else {
+        println!("stopped by          {}", s.stopped_by);
+    }
     Ok(())
 }

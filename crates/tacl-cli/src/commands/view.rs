@@ -30,6 +30,7 @@ pub fn run(a: &ViewArgs) -> Result<()> {
         speed: a.speed,
     };
     v.validate()?;
+    crate::kernels::ensure_for_run(&a.replay.run)?;
     check_display()?;
     let replay = a.replay.open()?;
     println!(

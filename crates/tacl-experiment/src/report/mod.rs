@@ -102,6 +102,40 @@ impl<'a> Ctx<'a> {
     }
 }
 
+/// Which CPU kernels the runs trained with (each run's config.toml
+/// `[cpu]`): runs on other kernels need not repeat these figures exactly.
+fn kernels_line(ctx: &Ctx, md: &mut String) {
+    let mut seen: Vec<(String, Vec<&str>)> = Vec::new();
+    for r in ctx.runs {
+        let Ok(c) = tacl_train::TrainConfig::load(&ctx.layout.run_dir(&r.name).join("config.toml"))
+        else {
+            continue;
+        };
+        let k = format!(
+            "{} (`runner.cpu_kernels = \"{}\"`)",
+            c.cpu.summary(),
+            c.runner.cpu_kernels.name()
+        );
+        match seen.iter_mut().find(|(s, _)| *s == k) {
+            Some((_, names)) => names.push(&r.name),
+            None => seen.push((k, vec![&r.name])),
+        }
+    }
+    match seen.as_slice() {
+        [] => {}
+        [(k, _)] => {
+            let _ = writeln!(md, "CPU kernels of the training: {k}.\n");
+        }
+        _ => {
+            let _ = writeln!(md, "CPU kernels of the training:\n");
+            for (k, names) in &seen {
+                let _ = writeln!(md, "- {}: {k}", names.join(", "));
+            }
+            let _ = writeln!(md);
+        }
+    }
+}
+
 /// Writes `report.md`, the figures and `summary.json`.
 pub fn write(cfg: &ExperimentConfig, layout: &Layout, runs: &[RunSpec]) -> Result<Summary> {
     let fig = layout.figures();
@@ -129,6 +163,7 @@ pub fn write(cfg: &ExperimentConfig, layout: &Layout, runs: &[RunSpec]) -> Resul
         cfg.env_steps,
         cfg.eval_every_iterations
     );
+    kernels_line(&ctx, &mut md);
     if !cfg.variants.is_empty() {
         let _ = writeln!(
             md,

@@ -28,9 +28,9 @@ pub(crate) fn headline(ctx: &Ctx, md: &mut String) -> Result<Summary> {
     let _ = writeln!(md, "## Results at the end of training\n");
     let _ = writeln!(
         md,
-        "| method | protocol | success | env steps | wall time |"
+        "| method | protocol | success | env steps | wall time | action delay |"
     );
-    let _ = writeln!(md, "|---|---|---|---|---|");
+    let _ = writeln!(md, "|---|---|---|---|---|---|");
     for arm in &ctx.arms {
         let m = &arm.name;
         for p in cfg.all_protocols() {
@@ -61,7 +61,17 @@ pub(crate) fn headline(ctx: &Ctx, md: &mut String) -> Result<Summary> {
                 format!("{wall:.0} s")
             };
             let steps = finals.iter().map(|f| f.env_steps).max().unwrap_or(0);
-            let _ = writeln!(md, "| {m} | {p} | {} | {steps} | {wall_text} |", pct(&rate));
+            // The delay each checkpoint trained with (docs/evaluation.md).
+            let mut delays: Vec<usize> = finals.iter().map(|f| f.action_delay_steps).collect();
+            delays.sort_unstable();
+            delays.dedup();
+            let delays: Vec<String> = delays.iter().map(|d| format!("{d} steps")).collect();
+            let _ = writeln!(
+                md,
+                "| {m} | {p} | {} | {steps} | {wall_text} | {} |",
+                pct(&rate),
+                delays.join(", ")
+            );
             let ms = MethodSummary {
                 success: rate.rate,
                 ci_low: rate.ci_low,

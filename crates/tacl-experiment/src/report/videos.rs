@@ -76,6 +76,7 @@ fn clips_of(ctx: &Ctx, run_name: &str, it: u64, protocol: Protocol) -> Result<Ve
                     trajectory: None,
                     protocol_config: ctx.cfg.protocol.clone(),
                     seed: ctx.cfg.eval_seed,
+                    action_delay_steps: None,
                     out: mp4.clone(),
                     width: ctx.cfg.clips.width_px,
                     height: ctx.cfg.clips.height_px,

@@ -124,7 +124,7 @@ impl Ppo {
                 reason: "the observation has no privileged explicit part to estimate".into(),
             });
         }
-        policy.validate(&layout)?;
+        policy.validate(&layout, num_actions)?;
         let vs = nn::VarStore::new(device);
         let ac = ActorCritic::new(&vs.root(), layout, num_actions, policy);
         if policy.actor_output_gain != 1.0 {

@@ -1,5 +1,5 @@
-//! The depth camera of Extreme Parkour's student (../shared/reference/
-//! extreme-parkour-student.md, section 2-4): mounted at the front of the base,
+//! The depth camera of Extreme Parkour's student (Extreme Parkour's
+//! `legged_robot.py` depth settings): mounted at the front of the base,
 //! pitched down by a per-environment draw, 106 x 60 pixels over 87 degrees
 //! horizontally (square pixels), cropped, clipped to 0-2 m, resized to
 //! 87 x 58 and normalised to [-0.5, 0.5].

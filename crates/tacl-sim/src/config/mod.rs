@@ -1,5 +1,5 @@
 //! Environment configuration (TOML). Every default is the Extreme Parkour
-//! teacher's value (../shared/reference/extreme-parkour-teacher.md section 2)
+//! teacher's value (Extreme Parkour's `legged_robot_config.py`)
 //! unless its comment says otherwise; deviations from the reference are flags
 //! whose default is the reference's behaviour.
 

@@ -1,4 +1,4 @@
-//! The teacher observation of Extreme Parkour (reference sections 2.3-2.4):
+//! The teacher observation of Extreme Parkour (its `compute_observations`):
 //! 753 values, the same order and scales.
 //!
 //! | slice | size | content |
@@ -90,6 +90,47 @@ pub fn layout() -> [(&'static str, usize, usize); 5] {
         ("priv_latent", PRIV_LATENT_START, N_PRIV_LATENT),
         ("history", HISTORY_START, HISTORY_LEN * N_PROPRIO),
     ]
+}
+
+/// Names of the 53 proprioceptive entries in order, each with its scale
+/// where it is not 1 (ONNX metadata `tacl.proprio_entries`, docs).
+pub fn proprio_names() -> Vec<String> {
+    let mut n: Vec<String> = ["x", "y", "z"]
+        .iter()
+        .map(|a| format!("base_ang_vel_{a}_body_x{ANG_VEL_SCALE}"))
+        .collect();
+    n.extend(
+        [
+            "roll_rad",
+            "pitch_rad",
+            "zero",
+            "delta_yaw_rad",
+            "delta_next_yaw_rad",
+        ]
+        .map(String::from),
+    );
+    n.extend(["zero", "zero", "command_vx_mps", "not_flat_1", "flat_0"].map(String::from));
+    let joints = crate::robot::LEGS
+        .iter()
+        .flat_map(|l| {
+            crate::robot::LEG_JOINTS
+                .iter()
+                .map(move |j| format!("{l}_{j}"))
+        })
+        .collect::<Vec<_>>();
+    n.extend(joints.iter().map(|j| format!("{j}_pos_minus_default_rad")));
+    n.extend(
+        joints
+            .iter()
+            .map(|j| format!("{j}_vel_radps_x{DOF_VEL_SCALE}")),
+    );
+    n.extend(joints.iter().map(|j| format!("{j}_last_action")));
+    n.extend(
+        crate::robot::LEGS
+            .iter()
+            .map(|l| format!("{l}_contact_minus_0.5")),
+    );
+    n
 }
 
 // Observation assembly: each environment writes its own row.
@@ -212,5 +253,21 @@ mod tests {
             assert_eq!(w[0].1 + w[0].2, w[1].1);
         }
         assert_eq!(l[4].1 + l[4].2, N_OBS);
+    }
+
+    #[test]
+    fn proprio_names_match_the_indices() {
+        let n = proprio_names();
+        assert_eq!(n.len(), N_PROPRIO);
+        assert!(n[proprio::ANG_VEL].starts_with("base_ang_vel_x"));
+        assert_eq!(n[proprio::ROLL_PITCH + 1], "pitch_rad");
+        assert_eq!(n[proprio::DELTA_YAW], "delta_yaw_rad");
+        assert_eq!(n[proprio::DELTA_NEXT_YAW], "delta_next_yaw_rad");
+        assert_eq!(n[proprio::COMMAND], "command_vx_mps");
+        assert_eq!(n[proprio::NOT_FLAT], "not_flat_1");
+        assert_eq!(n[proprio::DOF_POS], "FR_hip_pos_minus_default_rad");
+        assert_eq!(n[proprio::DOF_VEL + 11], "RL_calf_vel_radps_x0.05");
+        assert_eq!(n[proprio::LAST_ACTION], "FR_hip_last_action");
+        assert_eq!(n[proprio::CONTACT + 3], "RL_contact_minus_0.5");
     }
 }

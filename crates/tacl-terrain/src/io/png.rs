@@ -32,6 +32,17 @@ pub fn load_png(path: &Path) -> Result<HeightMap> {
     if reader.format() != Some(image::ImageFormat::Png) {
         return Err(TerrainError::format(path, "not a PNG file"));
     }
+    // The header's size, before decoding allocates for it: a PNG starts
+    // with its 8-byte signature and the IHDR chunk (length, "IHDR", width,
+    // height, big-endian). Anything else is left to the decoder to refuse.
+    let (w, h) = ihdr_size(path)?.unwrap_or((0, 0));
+    let side = crate::heightmap::MAX_SIDE_CELLS;
+    if w as usize > side || h as usize > side {
+        return Err(TerrainError::format(
+            path,
+            format!("the PNG's header says {w} x {h} pixels, larger than {side} per side"),
+        ));
+    }
     let img = reader
         .decode()
         .map_err(|e| TerrainError::format(path, format!("corrupt PNG: {e}")))?;
@@ -106,4 +117,22 @@ pub fn save_png16(map: &HeightMap, path: &Path, vertical_scale_m: f64) -> Result
     };
     write_sidecar(&sidecar_path(path), &sidecar)?;
     Ok(sidecar)
+}
+
+/// Width and height from a PNG's IHDR chunk; `None` when the file is too
+/// short or does not start with one.
+fn ihdr_size(path: &Path) -> Result<Option<(u32, u32)>> {
+    use std::io::Read;
+    let mut head = [0u8; 24];
+    let mut f = std::fs::File::open(path).map_err(|e| TerrainError::io(path, e))?;
+    match f.read_exact(&mut head) {
+        Ok(()) => {}
+        Err(e) if e.kind() == std::io::ErrorKind::UnexpectedEof => return Ok(None),
+        Err(e) => return Err(TerrainError::io(path, e)),
+    }
+    if &head[12..16] != b"IHDR" {
+        return Ok(None);
+    }
+    let be = |b: &[u8]| u32::from_be_bytes([b[0], b[1], b[2], b[3]]);
+    Ok(Some((be(&head[16..20]), be(&head[20..24]))))
 }

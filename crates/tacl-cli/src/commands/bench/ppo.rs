@@ -62,9 +62,10 @@ pub fn run(a: &PpoArgs) -> Result<()> {
     // The training configuration's own ranges (runner.num_envs,
     // runner.steps_per_env, runner.num_threads).
     anyhow::ensure!(
-        (1..=65_536).contains(&a.envs),
-        "--envs {} is outside [1, 65536]",
-        a.envs
+        (1..=tacl_sim::MAX_ENVS).contains(&a.envs),
+        "--envs {} is outside [1, {}]",
+        a.envs,
+        tacl_sim::MAX_ENVS
     );
     anyhow::ensure!(
         (1..=10_000).contains(&a.steps),

@@ -53,6 +53,8 @@ pub struct TrainArgs {
 struct Report {
     /// The configuration file benchmarked.
     config: PathBuf,
+    /// The CPU kernels libtorch ran (`runner.cpu_kernels`).
+    cpu: tacl_learn::CpuRecord,
     /// One entry per thread count, in the order given.
     results: Vec<TrainBench>,
     /// Each entry's env_steps_per_s over the first entry's.
@@ -91,6 +93,7 @@ fn load(a: &TrainArgs) -> Result<(TrainConfig, PathBuf)> {
 /// Runs `tacl bench train`.
 pub fn run(a: &TrainArgs) -> Result<()> {
     let (cfg, path) = load(a)?;
+    crate::kernels::ensure(cfg.runner.cpu_kernels)?;
     super::check_threads(&a.threads)?;
     let threads = if a.threads.is_empty() {
         vec![cfg.runner.num_threads]
@@ -111,7 +114,15 @@ pub fn run(a: &TrainArgs) -> Result<()> {
             .prefix("tacl-bench-train-")
             .tempdir(),
     }
-    .context("cannot create the scratch folder")?;
+    .with_context(|| match &a.scratch {
+        Some(p) => format!(
+            "cannot create a scratch folder in --scratch {}",
+            p.display()
+        ),
+        None => "cannot create a scratch folder in the system's temporary folder".into(),
+    })?;
+    let cpu = tacl_learn::CpuRecord::current();
+    eprintln!("cpu kernels: {}", cpu.summary());
     let mut results = Vec::new();
     for &t in &threads {
         let mut c = cfg.clone();
@@ -132,6 +143,7 @@ pub fn run(a: &TrainArgs) -> Result<()> {
     let first = results[0].env_steps_per_s;
     let report = Report {
         config: path,
+        cpu,
         speedup: results.iter().map(|r| r.env_steps_per_s / first).collect(),
         results,
     };
