@@ -21,11 +21,13 @@ pub(crate) mod context;
 mod control;
 mod goals;
 pub mod obs;
+mod observe;
+mod segment;
 pub(crate) mod state;
 mod step;
 mod terminations;
 
-pub use goals::{SegmentEnd, SegmentOutcome};
+pub use segment::{SegmentEnd, SegmentOutcome};
 pub use step::EpisodeInfo;
 
 use super::obs::N_OBS;

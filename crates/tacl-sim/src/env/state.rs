@@ -10,8 +10,8 @@ use rand_chacha::ChaCha8Rng;
 
 use super::EpisodeInfo;
 use super::context::Shared;
-use super::goals::SegmentOutcome;
 use super::obs::{self, N_PROPRIO};
+use super::segment::SegmentOutcome;
 use crate::math::{wrap_pi, yaw_quat};
 use crate::rewards::{NUM_TERMS, StepState};
 use crate::robot::{Layout, NUM_JOINTS};

@@ -4,7 +4,8 @@
 
 use super::contacts::Contacts;
 use super::context::Shared;
-use super::goals::{GoalState, SegmentEnd};
+use super::goals::GoalState;
+use super::segment::SegmentEnd;
 use super::state::EnvState;
 use super::terminations::Termination;
 use crate::math::{quat_to_mat, rpy, world_to_body};
