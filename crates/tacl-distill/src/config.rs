@@ -10,6 +10,7 @@ use serde::{Deserialize, Serialize};
 use tacl_learn::student::StudentConfig;
 use tacl_sim::camera::DepthCameraConfig;
 use tacl_train::Method;
+use tacl_train::config::check;
 use tacl_train::error::{Result, TrainError};
 
 /// Everything `tacl distill` reads.
@@ -210,17 +211,6 @@ impl Default for DistillTasks {
             source: None,
             frozen: true,
         }
-    }
-}
-
-fn check(field: &str, ok: bool, range: &str, v: impl std::fmt::Display) -> Result<()> {
-    if ok {
-        Ok(())
-    } else {
-        Err(TrainError::config(
-            field,
-            format!("{v} is outside the range {range}"),
-        ))
     }
 }
 

@@ -234,7 +234,10 @@ pub fn device(name: &str) -> Result<Device> {
     }
 }
 
-fn check(field: &str, ok: bool, range: &str, v: impl std::fmt::Display) -> Result<()> {
+/// `Ok` when `ok`; otherwise the configuration error of `field`: `v` is
+/// outside `range` (the one range check of the training and distillation
+/// configurations).
+pub fn check(field: &str, ok: bool, range: &str, v: impl std::fmt::Display) -> Result<()> {
     if ok {
         Ok(())
     } else {
