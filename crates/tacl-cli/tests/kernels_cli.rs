@@ -154,7 +154,16 @@ fn portable_kernels_repeat_a_run_on_a_lower_cpu_where_native_ones_do_not() {
         lower[0].1
     );
     let t = train(&portable_cfg, &run("portable-lower"), &lower);
-    assert!(t.contains("sets ATEN_CPU_CAPABILITY=default"), "{t}");
+    // Each emulating variable that portable sets otherwise is replaced, and
+    // the program says so.
+    for (k, v) in lower {
+        let pinned = tacl_learn::kernels::PORTABLE_ENV
+            .iter()
+            .find(|(p, _)| *p == k);
+        if let Some((_, p)) = pinned.filter(|(_, p)| *p != v) {
+            assert!(t.contains(&format!("sets {k}={p} (it was {v})")), "{t}");
+        }
+    }
     assert!(
         outcome(&run("portable")) == outcome(&run("portable-lower")),
         "portable kernels differ between {} and the emulated lower CPU",
