@@ -58,16 +58,11 @@ pub fn prepare(cfg: Option<&DistillConfig>, out: &Path, resume: bool) -> Result<
                     .into(),
             });
         }
-        let mut merged = run.clone();
+        let mut merged = run;
         merged.runner.max_iterations = c.runner.max_iterations;
         merged.runner.max_env_steps = c.runner.max_env_steps;
         merged.runner.max_wall_s = c.runner.max_wall_s;
         merged.runner.progress = c.runner.progress;
-        // Kept, as a new run's stopping rules are: a later resume without
-        // them goes on under these.
-        if merged != run {
-            write_config(&merged, &saved)?;
-        }
         return Ok(merged);
     }
     let cfg = cfg.expect("a new run needs a configuration");
@@ -104,6 +99,24 @@ pub fn prepare(cfg: Option<&DistillConfig>, out: &Path, resume: bool) -> Result<
     run_cfg.teacher.checkpoint = Some(loaded.iteration);
     write_config(&run_cfg, &saved)?;
     Ok(run_cfg)
+}
+
+/// Saves a resume's stopping rules in the distillation's configuration, as a
+/// start's are, so that a later resume without them goes on under these.
+/// Called once the resume point has loaded: a refused resume leaves the run
+/// as it was.
+pub fn record_resume_rules(cfg: &DistillConfig, out: &Path) -> Result<()> {
+    let saved = out.join(CONFIG_FILE);
+    if DistillConfig::load(&saved)? != *cfg {
+        // The teacher stays named relative to the folder, as at the start.
+        let mut kept = cfg.clone();
+        kept.teacher.run = kept
+            .teacher
+            .run
+            .map(|t| tacl_train::paths::relative_to(&t, out));
+        write_config(&kept, &saved)?;
+    }
+    Ok(())
 }
 
 /// Writes `cfg` as the distillation's effective configuration `path`.

@@ -263,6 +263,9 @@ pub fn distill(
     {
         state = s;
     }
+    if opts.resume {
+        run_dir::record_resume_rules(&cfg, out)?;
+    }
     let mut logger = Logger::open(out, opts.resume.then_some(state.iteration))?;
     let mut window: VecDeque<EpisodeStat> = state.episodes.iter().cloned().collect();
     let start_it = state.iteration;

@@ -134,6 +134,16 @@ fn a_resumed_distillation_equals_the_uninterrupted_one_and_evaluates() {
     assert_eq!(weights(&a, 4), weights(&b, 4));
     assert_eq!(logs(&a), logs(&b));
     assert_eq!(logs(&a).len(), 4);
+    // A resume's new stopping rule is kept, and the teacher stays named
+    // relative to the folder.
+    let mut more = DistillConfig::load(&b.join("distill.toml")).unwrap();
+    more.runner.max_wall_s = 3600.0;
+    distill(Some(&more), &b, &resume).unwrap();
+    let saved = std::fs::read_to_string(b.join("distill.toml")).unwrap();
+    assert!(
+        saved.contains("max_wall_s = 3600.0") && saved.contains("run = \"../teacher\""),
+        "{saved}"
+    );
     // The student moved away from the teacher's actor: it was trained.
     assert_ne!(weights(&a, 2), weights(&a, 4));
 
