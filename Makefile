@@ -41,6 +41,7 @@ lint: setup
 	$(CARGO) fmt --all -- --check
 	$(CARGO) clippy --workspace --all-targets --locked $(MPI_FEATURE) -- -D warnings
 	python3 scripts/module-cycles.py .
+	python3 scripts/long-functions.py
 
 test: lint
 	$(CARGO) test --workspace --locked $(MPI_FEATURE)

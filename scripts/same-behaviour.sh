@@ -2,7 +2,8 @@
 # Runs the same seeded commands with two `tacl` binaries and compares what
 # they write: maps, a short training run of every method (with curriculum
 # updates) and its resume, every evaluation protocol, the learning curve, the
-# curriculum benchmark's quality figures, descriptors, the ONNX export and a
+# curriculum benchmark's quality figures, descriptors, the ONNX export, a
+# depth student's distillation (with its resume, evaluation and export) and a
 # tiny experiment's report. Timings (wall
 # time, rates, seconds) are left out of the comparison; everything else must
 # be equal. A refactoring that changes no behaviour passes.
@@ -58,6 +59,14 @@ run_all() {
         --envs 16 --threads 2 --json "evals/hcl-$p.json" > "eval-hcl-$p.txt" 2>/dev/null
     done
     "$bin" export --run runs/tacl --onnx export/tacl.onnx > export.txt
+    # The depth student: a distillation of the TACL run, its resume, its
+    # evaluation and its export.
+    cp "$cfg/distill.toml" .
+    "$bin" distill --config distill.toml --teacher runs/tacl --max-iterations 3 --out runs/student > distill.txt
+    "$bin" distill --resume --max-iterations 5 --out runs/student > distill-resume.txt
+    "$bin" eval --run runs/student --protocol random-feasible --protocol-config protocol.toml \
+      --envs 4 --threads 2 --json evals/student-random-feasible.json > eval-student.txt 2>/dev/null
+    "$bin" export --run runs/student --onnx export/student.onnx > export-student.txt
     "$bin" export --run runs/hcl --checkpoint 3 --onnx export/hcl-3.onnx > export-hcl.txt
     # Learning curves against steps (those against wall time differ by nature).
     "$bin" plot --run runs/tacl --out plots > /dev/null

@@ -71,8 +71,8 @@ class RslRlEnv(VecEnv):
         d = torch.from_numpy(dones.copy())
         self.episode_length_buf[d] = 0
         ep = self.env.finished_episodes()
-        for g, n, r in zip(ep["goals_reached"], ep["num_goals"], ep["episode_return"]):
-            self.completion.append(g / max(n, 1))
+        for c, r in zip(ep["waypoint_completion"], ep["episode_return"]):
+            self.completion.append(float(c))
             self.returns.append(r)
         log = {}
         if self.completion:

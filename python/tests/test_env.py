@@ -80,6 +80,9 @@ def test_labels_and_episodes_are_arrays():
         ep, seg = env.finished_episodes(), env.segment_outcomes()
         seen_ep += len(ep["env"])
         seen_seg += len(seg["env"])
+        # tacl's one waypoint-completion definition, as the arrays give it.
+        want = ep["goals_reached"] / np.maximum(ep["num_goals"], 1)
+        np.testing.assert_array_equal(ep["waypoint_completion"], want)
         assert set(seg) == {"env", "trajectory_id", "segment", "success", "duration_s", "limit_s"}
     assert seen_ep > 0 and seen_seg > 0
 

@@ -3,12 +3,14 @@
 
 JSON (and JSON lines) are compared as values without the keys that hold a
 time or a rate (wall_s, seconds, *_seconds, *_per_s, collect_s, learn_s);
-text files with every "<number> s", "<number> steps/s" and "ETA h:mm:ss" masked; everything
-else byte for byte. Prints one line per file and a verdict; exit 1 on any
+TOML files as values (a table's key order is not behaviour); other text files
+with every "<number> s", "<number> steps/s" and "ETA h:mm:ss" masked;
+everything else byte for byte. Prints one line per file and a verdict; exit 1 on any
 difference."""
 import json
 import re
 import sys
+import tomllib
 from pathlib import Path
 
 TIMING = {"wall_s", "seconds", "collect_s", "learn_s", "perf", "sampler_seconds_runs"}
@@ -46,7 +48,9 @@ def load(p):
         return strip(json.loads(p.read_text()))
     if p.suffix == ".jsonl":
         return [strip(json.loads(l)) for l in p.read_text().splitlines() if l.strip()]
-    if p.suffix in (".txt", ".md", ".toml", ".log"):
+    if p.suffix == ".toml":
+        return tomllib.loads(p.read_text())
+    if p.suffix in (".txt", ".md", ".log"):
         return text(p)
     return p.read_bytes()
 

@@ -44,14 +44,17 @@ pub fn ensure(kernels: CpuKernels) -> anyhow::Result<()> {
 /// to the command to refuse.
 pub fn ensure_for_run(dir: &std::path::Path) -> anyhow::Result<()> {
     let teacher = dir
-        .join(tacl_distill::run_dir::TEACHER_DIR)
-        .join("config.toml");
-    let cfg = [dir.join("config.toml"), teacher]
-        .into_iter()
-        .find(|p| p.is_file())
-        .and_then(|p| tacl_train::TrainConfig::load(&p).ok());
+        .join(tacl_train::core::folder::RunLayout::TEACHER)
+        .join(tacl_train::core::folder::RunLayout::TRAIN_CONFIG);
+    let cfg = [
+        dir.join(tacl_train::core::folder::RunLayout::TRAIN_CONFIG),
+        teacher,
+    ]
+    .into_iter()
+    .find(|p| p.is_file())
+    .and_then(|p| tacl_train::TrainConfig::load(&p).ok());
     match cfg {
-        Some(c) => ensure(c.runner.cpu_kernels),
+        Some(c) => ensure(c.runner.kind.cpu_kernels),
         None => Ok(()),
     }
 }

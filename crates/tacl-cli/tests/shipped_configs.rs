@@ -26,7 +26,7 @@ fn every_shipped_config_loads() {
     for p in tomls(&configs()) {
         let name = p.file_name().unwrap().to_string_lossy().to_string();
         if name.starts_with("distill") {
-            tacl_distill::config::DistillConfig::load(&p)
+            tacl_student::config::DistillConfig::load(&p)
                 .unwrap_or_else(|e| panic!("{}: {e}", p.display()));
         } else {
             tacl_train::TrainConfig::load(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));

@@ -320,6 +320,75 @@ fn fit_model(
     Ok((m, t.elapsed().as_secs_f64()))
 }
 
+/// The middle capability's evaluator accuracy of the model `kind` on the
+/// balanced test segments `test` (and, for the CVAE, the Bayes accuracy and
+/// the fit's seconds).
+fn record_accuracy(
+    out: &mut CurriculumBench,
+    kind: &str,
+    m: &dyn DifficultyModel,
+    fit_s: f64,
+    map: &tacl_terrain::HeightMap,
+    cfg: &BenchConfig,
+    test: &[(SegmentRef, bool, f32)],
+) {
+    let segs: Vec<SegmentRef> = test.iter().map(|x| x.0).collect();
+    let labels: Vec<bool> = test.iter().map(|x| x.1).collect();
+    let pred = m.predict(&batch_of(map, &cfg.descriptors, &segs));
+    let acc = accuracy(&pred, &labels);
+    if kind == "cvae" {
+        out.evaluator_accuracy = acc;
+        out.bayes_accuracy =
+            test.iter().map(|x| x.2.max(1.0 - x.2) as f64).sum::<f64>() / test.len().max(1) as f64;
+        out.test_segments = test.len();
+        out.fit_seconds = fit_s;
+    } else {
+        out.evaluator_accuracy_nocvae = acc;
+    }
+}
+
+/// The middle capability's sampler figures: the median of the timed `runs`,
+/// the rates and phases of `sampled`, and what it reached against the truth
+/// (the gap behind a calibration error) over its segments `segs`.
+fn record_sampler(
+    out: &mut CurriculumBench,
+    runs: Vec<f64>,
+    sampled: &crate::sampler::Sampled,
+    map: &tacl_terrain::HeightMap,
+    model: &CapabilityModel,
+    segs: &[SegmentRef],
+) {
+    let mut sorted = runs.clone();
+    sorted.sort_by(f64::total_cmp);
+    out.sampler_seconds = sorted[sorted.len() / 2];
+    out.sampler_seconds_runs = runs;
+    out.sampler_segment_evals_per_s = sampled.stats.segment_evals as f64 / out.sampler_seconds;
+    out.acceptance = sampled.stats.acceptance;
+    out.sampler_patch_seconds = sampled.stats.patch_seconds;
+    out.sampler_construct_seconds = sampled.stats.construct_seconds;
+    out.sampler_score_seconds = sampled.stats.score_seconds;
+    out.update_seconds = out.fit_seconds + out.sampler_seconds;
+    // What the sampler reached against the truth (the gap
+    // behind a calibration error).
+    let k = segs.len().max(1) as f64;
+    out.sampled_mean_predicted_difficulty = sampled
+        .difficulties
+        .iter()
+        .flatten()
+        .map(|&x| x as f64)
+        .sum::<f64>()
+        / k;
+    out.sampled_mean_true_failure = segs
+        .iter()
+        .map(|s| model.failure_probability(map, s) as f64)
+        .sum::<f64>()
+        / k;
+    out.mean_target = sampled.targets.iter().map(|&x| x as f64).sum::<f64>()
+        / sampled.targets.len().max(1) as f64;
+    out.calibration_bins = calibration_bins(map, model, sampled);
+    out.calibration_error = calibration_error(&out.calibration_bins);
+}
+
 /// Runs the benchmark on `energy`'s map; also returns the sampled
 /// trajectories of every (method, capability) for the figures.
 pub fn run(energy: &HardEnergy, cfg: &BenchConfig) -> Result<(CurriculumBench, Vec<BenchSample>)> {
@@ -380,20 +449,7 @@ pub fn run(energy: &HardEnergy, cfg: &BenchConfig) -> Result<(CurriculumBench, V
             let (m, fit_s) = fit_model(kind, cfg, map, &train, &mut rng)?;
             if ci == mid {
                 let test = balance(&label(map, &model, &test_t, &mut rng));
-                let segs: Vec<SegmentRef> = test.iter().map(|x| x.0).collect();
-                let labels: Vec<bool> = test.iter().map(|x| x.1).collect();
-                let pred = m.predict(&batch_of(map, &cfg.descriptors, &segs));
-                let acc = accuracy(&pred, &labels);
-                if kind == "cvae" {
-                    out.evaluator_accuracy = acc;
-                    out.bayes_accuracy =
-                        test.iter().map(|x| x.2.max(1.0 - x.2) as f64).sum::<f64>()
-                            / test.len().max(1) as f64;
-                    out.test_segments = test.len();
-                    out.fit_seconds = fit_s;
-                } else {
-                    out.evaluator_accuracy_nocvae = acc;
-                }
+                record_accuracy(&mut out, kind, m.as_ref(), fit_s, map, cfg, &test);
             }
             let sample = || {
                 sampler::run(
@@ -436,37 +492,8 @@ pub fn run(energy: &HardEnergy, cfg: &BenchConfig) -> Result<(CurriculumBench, V
                     for _ in 1..SAMPLER_TIMING_RUNS {
                         runs.push(sample()?.stats.seconds);
                     }
-                    let mut sorted = runs.clone();
-                    sorted.sort_by(f64::total_cmp);
-                    out.sampler_seconds = sorted[sorted.len() / 2];
-                    out.sampler_seconds_runs = runs;
-                    out.sampler_segment_evals_per_s =
-                        sampled.stats.segment_evals as f64 / out.sampler_seconds;
-                    out.acceptance = sampled.stats.acceptance;
-                    out.sampler_patch_seconds = sampled.stats.patch_seconds;
-                    out.sampler_construct_seconds = sampled.stats.construct_seconds;
-                    out.sampler_score_seconds = sampled.stats.score_seconds;
-                    out.update_seconds = out.fit_seconds + out.sampler_seconds;
-                    // What the sampler reached against the truth (the gap
-                    // behind a calibration error).
-                    let k = segs.len().max(1) as f64;
-                    out.sampled_mean_predicted_difficulty = sampled
-                        .difficulties
-                        .iter()
-                        .flatten()
-                        .map(|&x| x as f64)
-                        .sum::<f64>()
-                        / k;
-                    out.sampled_mean_true_failure = segs
-                        .iter()
-                        .map(|s| model.failure_probability(map, s) as f64)
-                        .sum::<f64>()
-                        / k;
-                    out.mean_target = sampled.targets.iter().map(|&x| x as f64).sum::<f64>()
-                        / sampled.targets.len().max(1) as f64;
+                    record_sampler(&mut out, runs, &sampled, map, &model, &segs);
                     out.label_failure_rate = failure_rate;
-                    out.calibration_bins = calibration_bins(map, &model, &sampled);
-                    out.calibration_error = calibration_error(&out.calibration_bins);
                 }
             }
             samples.push(BenchSample {

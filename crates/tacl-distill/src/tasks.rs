@@ -13,7 +13,7 @@ use tacl_train::sources::task_source;
 use tacl_train::terrain::Terrain;
 use tacl_train::{Method, TrainingTasks};
 
-use crate::config::DistillConfig;
+use tacl_student::config::DistillConfig;
 
 /// A source that hands out tasks as it was and never adapts.
 struct Frozen(Box<dyn TrainingTasks>);
@@ -95,9 +95,8 @@ pub fn distill_tasks(
     let mut tcfg = teacher.config.clone();
     let method = cfg.tasks.source.unwrap_or(tcfg.tasks.source);
     tcfg.tasks.source = method;
-    tcfg.runner.num_envs = cfg.runner.num_envs;
     tcfg.seed = cfg.seed;
-    let mut source = task_source(method, &tcfg, terrain, out)?;
+    let mut source = task_source(method, &tcfg, terrain, cfg.runner.num_envs, out)?;
     if cfg.tasks.source.is_none() {
         let dir = teacher.checkpoint.join("tasks");
         if method == Method::Hcl && teacher.config.runner.num_envs != cfg.runner.num_envs {

@@ -4,9 +4,10 @@
 
 use std::path::Path;
 
-use tacl_distill::eval::{evaluate, load_student};
-use tacl_distill::{DistillConfig, DistillOptions, distill};
+use tacl_distill::{DistillOptions, distill};
 use tacl_eval::{EvalOptions, Protocol, ProtocolConfig};
+use tacl_student::DistillConfig;
+use tacl_student::eval::{evaluate, load_student};
 use tacl_train::{TrainConfig, TrainOptions, train};
 
 /// libtorch's settings are global to the process: runs take turns.
@@ -106,8 +107,8 @@ fn a_resumed_distillation_equals_the_uninterrupted_one_and_evaluates() {
     let cfg = distill_config(&teacher);
     let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
     let whole = distill(Some(&cfg), &a, &DistillOptions::default()).unwrap();
-    assert_eq!(whole.iterations, 4);
-    assert_eq!(whole.env_steps, 4 * 4 * 15);
+    assert_eq!(whole.run.iterations, 4);
+    assert_eq!(whole.run.env_steps, 4 * 4 * 15);
     // distill.toml names its teacher relative to its own folder, and reads
     // it back as the same folder.
     let saved = std::fs::read_to_string(a.join("distill.toml")).unwrap();
@@ -175,7 +176,7 @@ fn a_resumed_distillation_equals_the_uninterrupted_one_and_evaluates() {
         None,
         Protocol::RandomFeasible,
         &opts,
-        Some(tacl_distill::config::YawSource::Commanded),
+        Some(tacl_student::config::YawSource::Commanded),
     )
     .unwrap();
     assert_eq!(c.success.trials, 6);
@@ -184,9 +185,9 @@ fn a_resumed_distillation_equals_the_uninterrupted_one_and_evaluates() {
     assert_eq!(t.success.trials, 6);
     // The export writes the actor and the encoder beside it.
     let onnx = tmp.path().join("export/student.onnx");
-    let ex = tacl_distill::export::export_onnx(&a, None, &onnx).unwrap();
+    let ex = tacl_student::export::export_onnx(&a, None, &onnx).unwrap();
     assert_eq!(ex.state.iteration, 4);
-    let enc = tacl_distill::export::encoder_path(&onnx);
+    let enc = tacl_student::export::encoder_path(&onnx);
     assert!(enc.ends_with("student_encoder.onnx"));
     for f in [&onnx, &enc] {
         assert!(
@@ -209,7 +210,7 @@ fn the_student_starts_with_its_teachers_actor() {
     make_teacher(&teacher);
     let t = tacl_train::export::load_run(&teacher, None).unwrap();
     let cfg = distill_config(&teacher);
-    let s = tacl_distill::student::Student::new(
+    let s = tacl_student::student::Student::new(
         &t.ppo,
         &t.config.policy,
         cfg.student.clone(),
@@ -229,7 +230,7 @@ fn the_student_starts_with_its_teachers_actor() {
     // A latent of another size than the teacher's scan latent is refused.
     let mut bad = cfg.student.clone();
     bad.latent = 9;
-    let e = tacl_distill::student::Student::new(
+    let e = tacl_student::student::Student::new(
         &t.ppo,
         &t.config.policy,
         bad,
@@ -274,7 +275,7 @@ fn bad_starts_are_refused_and_leave_nothing() {
             .contains("learn.learning_rate")
     );
     let mut c = distill_config(&teacher);
-    c.runner.action_delay_steps = Some(3);
+    c.runner.kind.action_delay_steps = Some(3);
     assert!(
         c.validate()
             .unwrap_err()
@@ -306,6 +307,14 @@ fn bad_starts_are_refused_and_leave_nothing() {
     std::fs::write(&p, "[runner]\nnum_env = 4\n").unwrap();
     let e = DistillConfig::load(&p).unwrap_err().to_string();
     assert!(e.contains("bad.toml") && e.contains("num_env"), "{e}");
+    // So is a field of training's [runner] that a distillation lacks.
+    std::fs::write(&p, "[runner]\ninit_policy = \"x.safetensors\"\n").unwrap();
+    let e = DistillConfig::load(&p).unwrap_err().to_string();
+    assert!(e.contains("runner.init_policy"), "{e}");
+    // A distillation's own [runner] field of the wrong type is named too.
+    std::fs::write(&p, "[runner]\nflush_denormals = 3\n").unwrap();
+    let e = DistillConfig::load(&p).unwrap_err().to_string();
+    assert!(e.contains("runner.flush_denormals"), "{e}");
 }
 
 #[test]
@@ -313,6 +322,23 @@ fn defaults_are_the_documented_ones() {
     let d = DistillConfig::default();
     assert_eq!(d.seed, 1);
     assert_eq!(d.runner.steps_per_env, 120);
+    // The shared [runner] fields with the distillation's own defaults.
+    let r = &d.runner;
+    let sizes = (
+        r.num_envs,
+        r.max_iterations,
+        r.keep_checkpoints,
+        r.episode_window,
+    );
+    assert_eq!(sizes, (64, 500, 3, 200));
+    let t = tacl_train::TrainConfig::default().runner;
+    let sizes = (
+        t.num_envs,
+        t.steps_per_env,
+        t.max_iterations,
+        t.keep_checkpoints,
+    );
+    assert_eq!((sizes, t.episode_window), ((256, 24, 1500, 5), 100));
     assert_eq!(d.learn.learning_rate, 1e-3);
     assert!(d.tasks.frozen && d.tasks.source.is_none() && d.learn.wrap_yaw);
     // An empty file is the defaults.

@@ -279,7 +279,7 @@ pub fn evaluate(
     check_options(opts)?;
     tacl_learn::tch::set_num_threads(opts.num_threads as i32);
     let run = load_run(run_dir, iteration)?;
-    let state = tacl_train::checkpoint::Checkpoints::read_state(&run.checkpoint)?;
+    let state = tacl_train::core::checkpoint::Checkpoints::read_state(&run.checkpoint)?;
     let subject = Subject {
         run: run_dir.display().to_string(),
         iteration: run.iteration,

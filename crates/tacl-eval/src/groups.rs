@@ -90,7 +90,7 @@ fn group_rate(
 /// Mean fraction of waypoints reached.
 pub(crate) fn mean_completion<'a>(o: impl ExactSizeIterator<Item = &'a TrialOutcome>) -> f64 {
     let n = o.len().max(1) as f64;
-    o.map(|x| x.goals_reached as f64 / x.num_goals.max(1) as f64)
+    o.map(|x| tacl_sim::waypoint_completion(x.goals_reached, x.num_goals))
         .sum::<f64>()
         / n
 }

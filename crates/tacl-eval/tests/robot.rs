@@ -188,7 +188,7 @@ fn evaluation_takes_the_action_delay_each_checkpoint_trained_with() {
     let run = root.path().join("delayed");
     let mut cfg = tiny();
     // Iterations 0-2 without the delay, iteration 3 with one step.
-    cfg.runner.action_delay_from_iteration = 3;
+    cfg.runner.kind.action_delay_from_iteration = 3;
     train(Some(&cfg), &run, &TrainOptions::default()).unwrap();
     let delays: Vec<u64> = logs(&run)
         .iter()

@@ -156,29 +156,10 @@ fn merge(base: &mut toml::Table, over: &toml::Table) {
     }
 }
 
-/// The file paths of a training configuration table.
-const PATH_KEYS: [(&str, &str); 4] = [
-    ("runner", "init_policy"),
-    ("map", "dir"),
-    ("tasks", "file"),
-    ("robot", "mjcf"),
-];
-
-/// Applies `f` to each file path of a training configuration table.
-fn map_paths(train: &mut toml::Table, f: impl Fn(&Path) -> PathBuf) {
-    for (table, key) in PATH_KEYS {
-        if let Some(toml::Value::Table(t)) = train.get_mut(table)
-            && let Some(toml::Value::String(p)) = t.get_mut(key)
-        {
-            *p = f(Path::new(p.as_str())).display().to_string();
-        }
-    }
-}
-
 /// Makes the file paths of a training configuration table (`init_policy`,
 /// `map.dir`, `tasks.file`, `robot.mjcf`) absolute, relative ones taken from `base_dir`.
 fn resolve_paths(train: &mut toml::Table, base_dir: &Path) {
-    map_paths(train, |p| base_dir.join(p));
+    tacl_train::paths::map_table_paths(train, |p| base_dir.join(p));
 }
 
 /// One training run of an experiment.
@@ -239,9 +220,9 @@ impl ExperimentConfig {
         if let Some(b) = &mut c.base_config {
             *b = rel(b);
         }
-        map_paths(&mut c.train, rel);
+        tacl_train::paths::map_table_paths(&mut c.train, rel);
         for v in &mut c.variants {
-            map_paths(&mut v.train, rel);
+            tacl_train::paths::map_table_paths(&mut v.train, rel);
         }
         c
     }
@@ -448,17 +429,17 @@ impl ExperimentConfig {
     /// one kind, so every arm must name the same.
     pub fn cpu_kernels(&self) -> Result<tacl_learn::CpuKernels> {
         let runs = self.runs()?;
-        let first = runs.first().map(|r| r.config.runner.cpu_kernels);
+        let first = runs.first().map(|r| r.config.runner.kind.cpu_kernels);
         for r in &runs {
-            if Some(r.config.runner.cpu_kernels) != first {
+            if Some(r.config.runner.kind.cpu_kernels) != first {
                 return Err(ExperimentError::config(
                     "train.runner.cpu_kernels",
                     format!(
                         "`{}` runs {} kernels, `{}` {}: one experiment runs one kind",
                         runs[0].name,
-                        runs[0].config.runner.cpu_kernels.name(),
+                        runs[0].config.runner.kind.cpu_kernels.name(),
                         r.name,
-                        r.config.runner.cpu_kernels.name()
+                        r.config.runner.kind.cpu_kernels.name()
                     ),
                 ));
             }

@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 
 use tacl_eval::{EvalReport, Protocol};
-use tacl_train::checkpoint::{Checkpoints, RunnerState};
+use tacl_train::core::checkpoint::{Checkpoints, RunnerState};
 
 /// Where the parts of an experiment live.
 #[derive(Clone, Debug)]

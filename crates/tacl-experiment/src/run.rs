@@ -8,7 +8,7 @@
 use std::path::Path;
 
 use tacl_eval::{EvalOptions, evaluate, write_json};
-use tacl_train::checkpoint::Checkpoints;
+use tacl_train::core::checkpoint::Checkpoints;
 use tacl_train::{Method, TrainOptions};
 
 use crate::config::{ExperimentConfig, RunSpec};
@@ -145,9 +145,13 @@ pub fn run_with(cfg: &ExperimentConfig, out: &Path, opts: &RunOptions) -> Result
 fn whole_runs(layout: &Layout, runs: &[RunSpec]) -> Result<()> {
     for r in runs {
         let dir = layout.run_dir(&r.name);
-        let mut need = vec!["config.toml", "metrics.jsonl"];
+        use tacl_train::core::folder::RunLayout;
+        let mut need = vec![RunLayout::TRAIN_CONFIG];
         if r.method.is_tacl() {
             need.push("curriculum");
+        }
+        if !RunLayout::new(&dir).has_metrics() {
+            need.push(RunLayout::METRICS);
         }
         if let Some(f) = need.iter().find(|f| !dir.join(f).exists()) {
             return Err(ExperimentError::config(
@@ -187,14 +191,18 @@ fn train_run(
 ) -> Result<()> {
     let dir = layout.run_dir(&r.name);
     // Rank 0 decides from the folder it writes; every rank does the same.
-    let root_says = |b: bool| tacl_train::dist::root_value(comm, f64::from(u8::from(b))) > 0.5;
+    let root_says =
+        |b: bool| tacl_train::core::ranks::root_value(comm, f64::from(u8::from(b))) > 0.5;
     if root_says(layout.finished(&r.name, cfg.env_steps)) {
         eprintln!("{}: trained ({}), skipping", r.name, dir.display());
         return Ok(());
     }
     // A run killed before its first checkpoint left its folder (and
     // configuration) behind: resuming it starts it over.
-    let resume = root_says(dir.join("config.toml").is_file());
+    let resume = root_says(
+        dir.join(tacl_train::core::folder::RunLayout::TRAIN_CONFIG)
+            .is_file(),
+    );
     let note = match Checkpoints::new(&dir).latest() {
         Some(_) => " (resuming)",
         None if resume => " (starting over: no checkpoint yet)",

@@ -3,14 +3,17 @@
 //!
 //! Kept: `experiment.toml`, `evals/`, and for every run its `config.toml`
 //! (both with their paths rewritten for the new place) and robot file,
-//! `metrics.jsonl`, `curriculum/`, the newest checkpoint and every checkpoint
-//! at `eval_every_iterations` that still lacks an evaluation. Dropped: `tb/`
+//! `metrics.jsonl` compressed (`metrics.jsonl.gz`; a resume unpacks it),
+//! `curriculum/`, the newest checkpoint (the resume point) and, without
+//! their optimiser state, the checkpoints at `eval_every_iterations` that
+//! still lack an evaluation. Dropped: `tb/`
 //! (a resumed run starts a new event file), the report and figures (rewritten),
 //! evaluated checkpoints, runs without a checkpoint (they start over).
 
 use std::path::Path;
 
-use tacl_train::checkpoint::Checkpoints;
+use tacl_train::core::checkpoint::Checkpoints;
+use tacl_train::core::folder::RunLayout;
 
 use crate::config::ExperimentConfig;
 use crate::error::{ExperimentError, Result};
@@ -52,9 +55,11 @@ pub fn snapshot(cfg: &ExperimentConfig, out: &Path, dst: &Path) -> Result<Vec<Sn
         let run_dst = tmp.join("runs").join(&r.name);
         std::fs::create_dir_all(&run_dst).map_err(|e| ExperimentError::io(&run_dst, e))?;
         tacl_train::run_dir::copy_config(&src, &run_dst)?;
-        for f in ["metrics.jsonl", "curriculum"] {
-            copy(&src.join(f), &run_dst.join(f))?;
+        let run_layout = RunLayout::new(&src);
+        if run_layout.has_metrics() {
+            run_layout.compress_metrics_into(&run_dst)?;
         }
+        copy(&src.join("curriculum"), &run_dst.join("curriculum"))?;
         let mut its = Vec::new();
         for (i, (it, dir)) in ckpts.iter().enumerate() {
             let waiting = it.is_multiple_of(cfg.eval_every_iterations)
@@ -62,9 +67,16 @@ pub fn snapshot(cfg: &ExperimentConfig, out: &Path, dst: &Path) -> Result<Vec<Sn
                     .protocols
                     .iter()
                     .any(|&p| !layout.eval_file(&r.name, p, *it).is_file());
-            if i + 1 == ckpts.len() || waiting {
+            let newest = i + 1 == ckpts.len();
+            if newest || waiting {
                 let name = dir.file_name().expect("a checkpoint folder");
-                copy(dir, &run_dst.join("checkpoints").join(name))?;
+                let to = run_dst.join(RunLayout::CHECKPOINTS).join(name);
+                copy(dir, &to)?;
+                if !newest {
+                    // Only the newest is a resume point; the others wait
+                    // for their evaluation, which reads the weights.
+                    remove_file(&to.join(RunLayout::OPTIMIZER))?;
+                }
                 its.push(*it);
             }
         }
@@ -78,6 +90,14 @@ pub fn snapshot(cfg: &ExperimentConfig, out: &Path, dst: &Path) -> Result<Vec<Sn
     }
     std::fs::rename(&tmp, dst).map_err(|e| ExperimentError::io(dst, e))?;
     Ok(kept)
+}
+
+/// Removes the file `p` if it is there.
+fn remove_file(p: &Path) -> Result<()> {
+    match std::fs::remove_file(p) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(ExperimentError::io(p, e)),
+        _ => Ok(()),
+    }
 }
 
 /// Copies a file or a folder (recursively); nothing when `from` is missing.

@@ -308,7 +308,7 @@ border_m = 1.0"#
     // its configuration, and the experiment starts it over.
     let run = &cfg.runs().unwrap()[0];
     let run_dir = out.join("runs").join(&run.name);
-    tacl_train::run_dir::prepare_run_dir(Some(&run.config), &run_dir, false).unwrap();
+    tacl_train::core::folder::prepare(Some(&run.config), &run_dir, false).unwrap();
     let s = tacl_experiment::run(&cfg, &out, false).unwrap();
     assert!(
         run_dir

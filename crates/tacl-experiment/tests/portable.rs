@@ -57,7 +57,7 @@ preset = "flat"
     for dir in ["docs/results/study", "out/study"] {
         let back = ExperimentConfig::load(&moved.join(dir).join("experiment.toml")).unwrap();
         let runs = back.runs().unwrap();
-        let init = runs[0].config.runner.init_policy.clone().unwrap();
+        let init = runs[0].config.runner.kind.init_policy.clone().unwrap();
         assert_eq!(init.canonicalize().unwrap(), want, "{dir}");
         assert_eq!(runs[0].config.runner.num_envs, 8);
     }

@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use tacl_distill::config::DistillConfig;
+use tacl_student::config::DistillConfig;
 use tacl_train::TrainConfig;
 
 use crate::errors;

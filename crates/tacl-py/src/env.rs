@@ -281,7 +281,8 @@ impl PyEnv {
 
     /// Episodes that ended in the last step: a dict of arrays `env`,
     /// `trajectory_id`, `steps`, `episode_return`, `goals_reached`,
-    /// `num_goals`, `success`, `fell`.
+    /// `num_goals`, `waypoint_completion` (tacl's one definition), `success`,
+    /// `fell`.
     fn finished_episodes<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let e = self.env.env.finished_episodes();
         let n = e.len();
@@ -309,6 +310,14 @@ impl PyEnv {
         d.set_item(
             "num_goals",
             array(py, e.iter().map(|x| x.num_goals).collect(), &[n])?,
+        )?;
+        d.set_item(
+            "waypoint_completion",
+            array(
+                py,
+                e.iter().map(|x| x.waypoint_completion()).collect(),
+                &[n],
+            )?,
         )?;
         d.set_item(
             "success",

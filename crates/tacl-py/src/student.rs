@@ -6,8 +6,8 @@
 use std::path::PathBuf;
 
 use pyo3::prelude::*;
-use tacl_distill::config::DistillConfig;
-use tacl_distill::student::{Student, to_vec};
+use tacl_student::config::DistillConfig;
+use tacl_student::student::{Student, to_vec};
 use tacl_train::TrainConfig;
 use tch::{Device, Tensor};
 
@@ -80,7 +80,7 @@ impl PyStudent {
     #[staticmethod]
     #[pyo3(signature = (run, checkpoint = None))]
     fn load(run: PathBuf, checkpoint: Option<u64>) -> PyResult<Self> {
-        let s = tacl_distill::eval::load_student(&run, checkpoint).map_err(errors::train)?;
+        let s = tacl_student::eval::load_student(&run, checkpoint).map_err(errors::train)?;
         let source = vec![
             ("tacl.run".to_string(), run.display().to_string()),
             ("tacl.iteration".to_string(), s.state.iteration.to_string()),
@@ -190,7 +190,7 @@ impl PyStudent {
     /// Writes the actor to `path` and the encoder beside it
     /// (`<stem>_encoder.onnx`) as ONNX, as `tacl export` does.
     fn export_onnx(&self, path: PathBuf) -> PyResult<()> {
-        tacl_distill::export::write_onnx(
+        tacl_student::export::write_onnx(
             &self.student,
             &self.teacher,
             &self.config,

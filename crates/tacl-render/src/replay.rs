@@ -6,13 +6,13 @@
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use tacl_distill::policy::StudentPolicy;
-use tacl_distill::student::Student;
 use tacl_eval::protocol::Trial;
 use tacl_eval::rollout::{TeacherPolicy, TrialPolicy};
 use tacl_eval::{EvalOptions, Protocol, ProtocolConfig};
 use tacl_sim::camera::DepthCameraConfig;
 use tacl_sim::{EpisodeInfo, SegmentEnd, TaskSource, Trajectory, VecEnv};
+use tacl_student::policy::StudentPolicy;
+use tacl_student::student::Student;
 use tacl_terrain::HeightMap;
 use tacl_train::export::LoadedRun;
 
@@ -35,7 +35,7 @@ impl TaskSource for OneTrial {
 pub(crate) struct StudentParts {
     pub(crate) student: Student,
     pub(crate) camera: DepthCameraConfig,
-    pub(crate) learn: tacl_distill::config::LearnConfig,
+    pub(crate) learn: tacl_student::config::LearnConfig,
     pub(crate) iteration: u64,
 }
 
@@ -68,21 +68,22 @@ impl Replay {
         trajectory: Option<&Path>,
         seed: u64,
     ) -> Result<Self> {
-        let (run, student, action_delay) = if tacl_distill::run_dir::is_distill_run(run_dir) {
-            let s = tacl_distill::eval::load_student(run_dir, checkpoint)?;
-            let delay = s.config.action_delay(&s.teacher);
-            let parts = StudentParts {
-                student: s.student,
-                camera: s.config.camera,
-                learn: s.config.learn,
-                iteration: s.state.iteration,
+        let (run, student, action_delay) =
+            if tacl_train::core::folder::RunKind::is_distillation(run_dir) {
+                let s = tacl_student::eval::load_student(run_dir, checkpoint)?;
+                let delay = s.config.action_delay(&s.teacher);
+                let parts = StudentParts {
+                    student: s.student,
+                    camera: s.config.camera,
+                    learn: s.config.learn,
+                    iteration: s.state.iteration,
+                };
+                (s.teacher, Some(parts), delay)
+            } else {
+                let run = tacl_train::export::load_run(run_dir, checkpoint)?;
+                let delay = run.config.trained_action_delay(run.iteration);
+                (run, None, delay)
             };
-            (s.teacher, Some(parts), delay)
-        } else {
-            let run = tacl_train::export::load_run(run_dir, checkpoint)?;
-            let delay = run.config.trained_action_delay(run.iteration);
-            (run, None, delay)
-        };
         let terrain = tacl_train::terrain::load_terrain(&run.config)?;
         let (map, trials, what) = match trajectory {
             None => {
@@ -134,7 +135,7 @@ impl Replay {
 
     /// A distillation's student reads the yaw errors of `yaw` (its run's
     /// `learn.yaw_source` until this is called); no effect on a teacher.
-    pub fn set_student_yaw(&mut self, yaw: tacl_distill::config::YawSource) {
+    pub fn set_student_yaw(&mut self, yaw: tacl_student::config::YawSource) {
         if let Some(s) = &mut self.student {
             s.learn.yaw_source = yaw;
         }

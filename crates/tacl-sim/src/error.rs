@@ -49,3 +49,12 @@ pub enum SimError {
 
 /// Result alias of the simulation crate.
 pub type Result<T, E = SimError> = std::result::Result<T, E>;
+
+impl From<tacl_terrain::range::RangeError> for SimError {
+    fn from(e: tacl_terrain::range::RangeError) -> Self {
+        SimError::Config {
+            field: e.field,
+            reason: e.reason,
+        }
+    }
+}

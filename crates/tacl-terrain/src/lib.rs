@@ -16,6 +16,7 @@ pub mod heightmap;
 pub mod io;
 pub mod layers;
 pub mod preview;
+pub mod range;
 pub mod raycast;
 
 pub use error::{Result, TerrainError};

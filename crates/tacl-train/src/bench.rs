@@ -152,7 +152,11 @@ pub fn run(cfg: &TrainConfig, opts: &BenchOptions, scratch: &Path) -> Result<Tra
             ..Default::default()
         };
         train(Some(&cfg), &dir, &topts)?;
-        let r = read_repeat(&dir.join("metrics.jsonl"), opts.warmup, steps)?;
+        let r = read_repeat(
+            &dir.join(crate::core::folder::RunLayout::METRICS),
+            opts.warmup,
+            steps,
+        )?;
         eprintln!(
             "bench train: repeat {}/{}: {:.0} env steps/s",
             k + 1,

@@ -12,6 +12,9 @@ use tacl_sim::EnvConfig;
 use tacl_tasks::{FeasibilityConfig, SamplerConfig};
 use tacl_terrain::TraversabilityConfig;
 
+use tacl_terrain::range::check;
+
+use crate::core::settings::{LoopDefaults, Runner, RunnerKind};
 use crate::error::{Result, TrainError};
 use crate::method::Method;
 
@@ -56,12 +59,6 @@ pub struct RobotConfig {
     pub mjcf: Option<PathBuf>,
 }
 
-/// The file name of a run's own copy of its robot.
-pub const RUN_ROBOT_FILE: &str = "robot.xml";
-
-/// The file name of a run's own copy of its initial policy.
-pub const RUN_INIT_POLICY_FILE: &str = "initial-policy.safetensors";
-
 /// Which height map to train on.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -99,33 +96,14 @@ impl Default for MapConfig {
     }
 }
 
-/// Loop sizes and bookkeeping.
+/// The `[runner]` table of a training run: the shared loop settings
+/// ([`Runner`]) and training's own fields ([`TrainRunner`]).
+pub type RunnerConfig = Runner<TrainRunner>;
+
+/// Training's own fields of `[runner]`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct RunnerConfig {
-    /// Parallel environments. Reference 6144 on a GPU; CPU profile 256.
-    /// Range [1, 65536].
-    pub num_envs: usize,
-    /// Simulation threads (and libtorch threads). Range [1, 256].
-    pub num_threads: usize,
-    /// Steps per environment per iteration (reference 24). Range [1, 10000].
-    pub steps_per_env: usize,
-    /// Iterations to run (reference 50 000; the CPU profile runs what fits).
-    /// Range [1, 10^9].
-    pub max_iterations: u64,
-    /// Stop after this many seconds of wall time, whatever the iteration
-    /// (0: no limit). The stop writes a checkpoint. Range [0, 10^9].
-    pub max_wall_s: f64,
-    /// Environment steps to run at most (0: no limit): the equal budget of a
-    /// comparison. Range [0, 10^15].
-    pub max_env_steps: u64,
-    /// A checkpoint every this many iterations (reference: 100 early on).
-    /// Every checkpoint is also an episode boundary: all environments restart
-    /// from a seed derived from (seed, iteration), so that a resumed run
-    /// continues exactly as the uninterrupted one. Range [1, 10^6].
-    pub save_interval: u64,
-    /// Checkpoints kept on disk (older ones are deleted; 0 keeps all).
-    pub keep_checkpoints: usize,
+#[serde(default)]
+pub struct TrainRunner {
     /// Start episodes at a random step on every restart (reference train.py
     /// passes `init_at_random_ep_len=True`); overrides
     /// `env.episode.init_at_random_episode_length`.
@@ -133,13 +111,6 @@ pub struct RunnerConfig {
     /// The action delay of one policy step starts at this iteration (reference:
     /// delay 0 for the first 8000 iterations, then 1). 0 disables the delay.
     pub action_delay_from_iteration: u64,
-    /// Episodes averaged in the logged episode statistics (rsl_rl keeps 100).
-    /// Range [1, 100000].
-    pub episode_window: usize,
-    /// Compute device: `auto` (CUDA when present), `cpu`, `cuda` or `cuda:N`.
-    pub device: String,
-    /// Show the progress bar (also off when stderr is not a terminal).
-    pub progress: bool,
     /// CPU kernels of the tensor operations: `native` (the fastest this CPU
     /// has; a run repeats on CPUs of the same kind only) or `portable` (one
     /// path every x86-64 CPU runs, so a run repeats on any of them, at the
@@ -156,26 +127,25 @@ pub struct RunnerConfig {
     pub init_policy: Option<PathBuf>,
 }
 
-impl Default for RunnerConfig {
+impl Default for TrainRunner {
     fn default() -> Self {
         Self {
-            num_envs: 256,
-            num_threads: 2,
-            steps_per_env: 24,
-            max_iterations: 1500,
-            max_wall_s: 0.0,
-            max_env_steps: 0,
-            save_interval: 50,
-            keep_checkpoints: 5,
             init_at_random_episode_length: true,
             action_delay_from_iteration: 8000,
-            episode_window: 100,
-            device: "auto".into(),
-            progress: true,
             cpu_kernels: tacl_learn::CpuKernels::Native,
             init_policy: None,
         }
     }
+}
+
+impl RunnerKind for TrainRunner {
+    const DEFAULTS: LoopDefaults = LoopDefaults {
+        num_envs: 256,
+        steps_per_env: 24,
+        max_iterations: 1500,
+        keep_checkpoints: 5,
+        episode_window: 100,
+    };
 }
 
 /// Where training trajectories come from.
@@ -234,21 +204,6 @@ pub fn device(name: &str) -> Result<Device> {
     }
 }
 
-/// `Ok` when `ok`; otherwise the configuration error of `field`: `v` is
-/// outside `range` (the one range check of the training and distillation
-/// configurations).
-pub fn check(field: &str, ok: bool, range: &str, v: impl std::fmt::Display) -> Result<()> {
-    if ok {
-        Ok(())
-    } else {
-        Err(TrainError::Config {
-            file: None,
-            field: field.into(),
-            reason: format!("{v} is outside the range {range}"),
-        })
-    }
-}
-
 impl TrainConfig {
     /// Reads `path` (TOML), resolves its relative paths against the file's
     /// folder and validates every field; errors name the file and the field.
@@ -265,25 +220,25 @@ impl TrainConfig {
     /// `None`), and validates every field.
     pub fn from_toml(text: &str, what: &Path, base: Option<&Path>) -> Result<Self> {
         let path = what;
-        let mut cfg: Self = toml::from_str(text).map_err(|e| TrainError::Config {
-            file: Some(path.to_path_buf()),
-            field: toml_location(text, &e),
-            reason: e.message().to_string(),
+        let mut cfg: Self = toml::from_str(text).map_err(|e| {
+            let (field, reason) = RunnerConfig::locate_error(text)
+                .unwrap_or_else(|| (toml_location(text, &e), e.message().to_string()));
+            TrainError::Config {
+                file: Some(path.to_path_buf()),
+                field,
+                reason,
+            }
         })?;
         // Absolute, so that the effective configuration saved in a run folder
         // still names the same files when it is read back from there.
         let base = absolute_dir(base);
-        let resolve = |p: &mut Option<PathBuf>| {
+        for (_, _, p) in cfg.paths_mut() {
             if let Some(q) = p
                 && q.is_relative()
             {
                 *q = base.join(&*q);
             }
-        };
-        resolve(&mut cfg.map.dir);
-        resolve(&mut cfg.tasks.file);
-        resolve(&mut cfg.runner.init_policy);
-        resolve(&mut cfg.robot.mjcf);
+        }
         cfg.validate().map_err(|e| e.in_file(path))?;
         Ok(cfg)
     }
@@ -291,61 +246,7 @@ impl TrainConfig {
     /// Checks every field against its documented range.
     pub fn validate(&self) -> Result<()> {
         let r = &self.runner;
-        check(
-            "runner.num_envs",
-            (1..=tacl_sim::MAX_ENVS).contains(&r.num_envs),
-            &format!("[1, {}]", tacl_sim::MAX_ENVS),
-            r.num_envs,
-        )?;
-        check(
-            "runner.num_threads",
-            (1..=tacl_sim::MAX_THREADS).contains(&r.num_threads),
-            "[1, 256]",
-            r.num_threads,
-        )?;
-        check(
-            "runner.steps_per_env",
-            (1..=10000).contains(&r.steps_per_env),
-            "[1, 10000]",
-            r.steps_per_env,
-        )?;
-        check(
-            "runner.max_iterations",
-            (1..=1_000_000_000).contains(&r.max_iterations),
-            "[1, 10^9]",
-            r.max_iterations,
-        )?;
-        check(
-            "runner.max_wall_s",
-            r.max_wall_s.is_finite() && (0.0..=1e9).contains(&r.max_wall_s),
-            "[0, 10^9]",
-            r.max_wall_s,
-        )?;
-        check(
-            "runner.max_env_steps",
-            r.max_env_steps <= 1_000_000_000_000_000,
-            "[0, 10^15]",
-            r.max_env_steps,
-        )?;
-        check(
-            "runner.save_interval",
-            (1..=1_000_000).contains(&r.save_interval),
-            "[1, 10^6]",
-            r.save_interval,
-        )?;
-        check(
-            "runner.episode_window",
-            (1..=100_000).contains(&r.episode_window),
-            "[1, 100000]",
-            r.episode_window,
-        )?;
-        check(
-            "runner.device",
-            ["auto", "cpu", "cuda"].contains(&r.device.as_str())
-                || (r.device.strip_prefix("cuda:")).is_some_and(|n| n.parse::<u8>().is_ok()),
-            "{auto, cpu, cuda, cuda:N}",
-            &r.device,
-        )?;
+        r.check()?;
         let batch = r.num_envs * r.steps_per_env;
         if batch < self.ppo.mini_batches {
             return Err(TrainError::Config {
@@ -373,7 +274,7 @@ impl TrainConfig {
                 format!("{}: no such file (an MJCF file of the robot)", p.display()),
             ));
         }
-        if let Some(p) = &self.runner.init_policy
+        if let Some(p) = &self.runner.kind.init_policy
             && !p.is_file()
         {
             return Err(TrainError::config(
@@ -452,7 +353,7 @@ impl TrainConfig {
     /// (0-based): the configured `env.control.action_delay_steps`, and at
     /// least one step from `runner.action_delay_from_iteration` on.
     pub fn action_delay_at(&self, it: u64) -> usize {
-        let from = self.runner.action_delay_from_iteration;
+        let from = self.runner.kind.action_delay_from_iteration;
         let configured = self.env.control.action_delay_steps;
         if from > 0 && it >= from {
             configured.max(1)
@@ -474,7 +375,7 @@ impl TrainConfig {
     /// The environment configuration the runner actually uses.
     pub fn effective_env(&self) -> EnvConfig {
         let mut env = self.env.clone();
-        env.episode.init_at_random_episode_length = self.runner.init_at_random_episode_length;
+        env.episode.init_at_random_episode_length = self.runner.kind.init_at_random_episode_length;
         env
     }
 }

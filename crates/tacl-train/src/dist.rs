@@ -9,7 +9,6 @@ use tacl_dist::Comm;
 
 use crate::config::TrainConfig;
 use crate::error::{Result, TrainError};
-use crate::metrics::EpisodeStat;
 use crate::seeds::derive_seed;
 
 /// Purpose of a rank's seed streams (see [`crate::seeds`]).
@@ -65,63 +64,4 @@ pub fn root_config(
     comm.broadcast(0, &mut bytes);
     let text = String::from_utf8(bytes).map_err(|e| TrainError::config("(whole file)", e))?;
     toml::from_str(&text).map_err(|e| TrainError::config("(whole file)", e))
-}
-
-/// Rank 0's value of `v` on every rank (the stopping rules must agree).
-pub fn root_value(comm: &dyn Comm, v: f64) -> f64 {
-    if comm.size() == 1 {
-        return v;
-    }
-    let mut b = [if comm.is_root() { v } else { 0.0 }];
-    comm.sum_f64(&mut b);
-    b[0]
-}
-
-/// Replaces this rank's finished episodes with every rank's, in rank order,
-/// on rank 0 (each rank keeps its own elsewhere).
-pub fn gather_episodes(comm: &dyn Comm, episodes: &mut Vec<EpisodeStat>) {
-    if comm.size() == 1 {
-        return;
-    }
-    let bytes = serde_json::to_vec(&*episodes).expect("episode statistics serialise");
-    let all = comm.gather(0, &bytes);
-    if comm.is_root() {
-        episodes.clear();
-        for b in &all {
-            episodes.extend(serde_json::from_slice::<Vec<EpisodeStat>>(b).expect("sent by a rank"));
-        }
-    }
-}
-
-/// The MPI tests' hooks, read once: `TACL_RANK_WEIGHTS_DIR=<dir>` has every
-/// rank write its parameters after each iteration
-/// (`<dir>/rank-<r>.safetensors`, to compare them); `TACL_ABORT_RANK=<rank>:
-/// <iteration>` kills that rank there, as a node that dies.
-pub struct RankHooks {
-    weights: Option<std::path::PathBuf>,
-    abort_at: Option<u64>,
-}
-
-impl RankHooks {
-    /// The hooks the environment sets for `rank`.
-    pub fn from_env(rank: usize) -> Self {
-        let abort_at = std::env::var("TACL_ABORT_RANK").ok().and_then(|v| {
-            let (r, it) = v.split_once(':')?;
-            (r.parse::<usize>().ok()? == rank).then_some(it.parse().ok()?)
-        });
-        let weights = std::env::var_os("TACL_RANK_WEIGHTS_DIR")
-            .map(|d| std::path::Path::new(&d).join(format!("rank-{rank}.safetensors")));
-        Self { weights, abort_at }
-    }
-
-    /// Runs them after iteration `it`.
-    pub fn after_iteration(&self, it: u64, ppo: &tacl_learn::Ppo) -> Result<()> {
-        if self.abort_at == Some(it) {
-            std::process::abort();
-        }
-        if let Some(p) = &self.weights {
-            ppo.vs.save(p).map_err(|e| TrainError::io(p, e))?;
-        }
-        Ok(())
-    }
 }

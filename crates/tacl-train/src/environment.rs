@@ -21,36 +21,63 @@ pub struct Environment {
     pub cfg: TrainConfig,
     /// The map and its layers.
     pub terrain: Terrain,
-    /// `cfg.runner.num_envs` environments on `cfg.runner.num_threads` threads.
+    /// The environments (`cfg.runner.num_envs`, or one rank's share) on
+    /// `cfg.runner.num_threads` threads.
     pub env: VecEnv,
     /// The task source of `cfg.tasks.source`.
     pub tasks: Box<dyn TrainingTasks>,
 }
 
 impl Environment {
-    /// Builds everything `cfg` names; a curriculum writes its records into
-    /// `run_dir`. The environments start on their first tasks.
+    /// Builds everything `cfg` names, `cfg.runner.num_envs` environments
+    /// in one process; a curriculum writes its records into `run_dir`. The
+    /// environments start on their first tasks.
     pub fn new(cfg: TrainConfig, run_dir: &Path) -> Result<Self> {
         cfg.validate()?;
-        let terrain = load_terrain(&cfg)?;
+        let (n, threads) = (cfg.runner.num_envs, cfg.runner.num_threads);
+        let (terrain, env) = Self::parts(&cfg, n, threads, cfg.seed)?;
+        let tasks = task_source(cfg.tasks.source, &cfg, &terrain, n, run_dir)?;
+        let mut e = Self::assemble(cfg, terrain, env, tasks);
+        e.restart(0)?;
+        Ok(e)
+    }
+
+    /// The terrain and `num_envs` environments of `cfg` on `num_threads`
+    /// threads (one rank's share of `runner.num_envs` in a run of several;
+    /// a distillation's own sizes), seeded with `seed`, not yet restarted
+    /// on tasks.
+    pub fn parts(
+        cfg: &TrainConfig,
+        num_envs: usize,
+        num_threads: usize,
+        seed: u64,
+    ) -> Result<(Terrain, VecEnv)> {
+        let terrain = load_terrain(cfg)?;
         let robot = cfg.robot_spec()?;
         let env = VecEnv::new(
             cfg.effective_env(),
             &robot,
             terrain.map.clone(),
-            cfg.runner.num_envs,
-            cfg.runner.num_threads,
-            cfg.seed,
+            num_envs,
+            num_threads,
+            seed,
         )?;
-        let tasks = task_source(cfg.tasks.source, &cfg, &terrain, run_dir)?;
-        let mut e = Self {
+        Ok((terrain, env))
+    }
+
+    /// The environment of [`Environment::parts`] and a task source.
+    pub fn assemble(
+        cfg: TrainConfig,
+        terrain: Terrain,
+        env: VecEnv,
+        tasks: Box<dyn TrainingTasks>,
+    ) -> Self {
+        Self {
             cfg,
             terrain,
             env,
             tasks,
-        };
-        e.restart(0)?;
-        Ok(e)
+        }
     }
 
     /// Restarts every environment with the seeds the runner uses at

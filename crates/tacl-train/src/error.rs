@@ -78,3 +78,13 @@ impl TrainError {
 
 /// Result alias of the runner.
 pub type Result<T, E = TrainError> = std::result::Result<T, E>;
+
+impl From<tacl_terrain::range::RangeError> for TrainError {
+    fn from(e: tacl_terrain::range::RangeError) -> Self {
+        TrainError::Config {
+            file: None,
+            field: e.field,
+            reason: e.reason,
+        }
+    }
+}

@@ -6,8 +6,8 @@ use tacl_learn::Ppo;
 use tacl_learn::tch::Device;
 use tacl_sim::obs;
 
-use crate::checkpoint::Checkpoints;
 use crate::config::TrainConfig;
+use crate::core::checkpoint::Checkpoints;
 use crate::error::{Result, TrainError};
 
 /// A run's configuration and the learner of one of its checkpoints.
@@ -25,7 +25,7 @@ pub struct LoadedRun {
 /// Loads the checkpoint after `iteration` iterations of the run in `run_dir`
 /// (the newest when `None`) on the CPU.
 pub fn load_run(run_dir: &Path, iteration: Option<u64>) -> Result<LoadedRun> {
-    let cfg_path = run_dir.join("config.toml");
+    let cfg_path = run_dir.join(crate::core::folder::RunLayout::TRAIN_CONFIG);
     if !cfg_path.is_file() {
         let reason = if !run_dir.exists() {
             "no such folder"
@@ -44,7 +44,7 @@ pub fn load_run(run_dir: &Path, iteration: Option<u64>) -> Result<LoadedRun> {
     let mut ppo = crate::policy::new_learner(&config, Device::Cpu)?;
     let load = |dir: &Path, ppo: &mut Ppo| -> Result<u64> {
         let state = Checkpoints::read_state(dir)?;
-        ppo.load_weights(&dir.join("policy.safetensors"))?;
+        ppo.load_weights(&dir.join(crate::core::folder::RunLayout::POLICY))?;
         Ok(state.iteration)
     };
     if let Some(i) = iteration {
@@ -104,7 +104,7 @@ pub fn load_run(run_dir: &Path, iteration: Option<u64>) -> Result<LoadedRun> {
         } else {
             format!(
                 "no checkpoint loads ({})",
-                crate::checkpoint::describe(&bad)
+                crate::core::checkpoint::describe(&bad)
             )
         },
     })

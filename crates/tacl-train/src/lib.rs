@@ -4,12 +4,13 @@
 //! * [`config`]: the TOML configuration of a run, every field documented;
 //! * [`method`]: the methods; [`sources`]: the task source each builds;
 //! * [`terrain`]: the run's map, layers and samplers;
-//! * [`runner`]: the loop; [`run_dir`]: the run folder; [`seeds`]: the
-//!   derived seeds;
+//! * [`core`]: the run core every run kind shares (settings, run folder,
+//!   the loop in phases, checkpoints and resume, logs, progress);
+//! * [`runner`]: PPO as the core's algorithm; [`run_dir`]: a training
+//!   run's folder; [`seeds`]: the derived seeds;
 //! * [`tasks`]: the [`TrainingTasks`] interface, with RandST and file-based
 //!   sources; [`curriculum`]: TACL and HCL-E as task sources;
-//! * [`checkpoint`]: atomic checkpoints and resume;
-//! * [`metrics`], [`logger`]: `metrics.jsonl` and TensorBoard event files;
+//! * [`metrics`]: what a training iteration logs;
 //! * [`policy`]: the observation layout and the learner of a run;
 //! * [`export`]: a checkpoint's learner and its ONNX export.
 //! * [`bench`]: `tacl bench train`, the loop timed by phase;
@@ -22,14 +23,14 @@
 #![warn(missing_docs)]
 
 pub mod bench;
-pub mod checkpoint;
 pub mod config;
+pub mod core;
 pub mod curriculum;
 pub mod dist;
 pub mod environment;
 pub mod error;
 pub mod export;
-pub mod logger;
+pub mod faults;
 pub mod method;
 pub mod metrics;
 pub mod paths;

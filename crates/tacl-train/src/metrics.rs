@@ -36,7 +36,8 @@ impl EpisodeStat {
         Self {
             length_s,
             episode_return: e.episode_return as f32,
-            waypoint_completion: e.goals_reached as f32 / e.num_goals.max(1) as f32,
+            // f64 then f32 rounds as f32 division would (53 >= 2 x 24 + 2 bits).
+            waypoint_completion: e.waypoint_completion() as f32,
             success: e.success,
             fell: e.fell,
             terms_per_s: e

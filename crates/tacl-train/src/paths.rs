@@ -18,20 +18,25 @@ pub fn relative_to(path: &Path, dir: &Path) -> PathBuf {
 }
 
 impl TrainConfig {
-    /// This configuration with `f` applied to its file paths (map folder,
-    /// task file, initial policy, robot MJCF).
+    /// Every file path of the configuration, with its table and key in the
+    /// TOML file: the one list of them (map folder, task file, initial
+    /// policy, robot MJCF).
+    pub fn paths_mut(&mut self) -> [(&'static str, &'static str, &mut Option<PathBuf>); 4] {
+        [
+            ("map", "dir", &mut self.map.dir),
+            ("tasks", "file", &mut self.tasks.file),
+            ("runner", "init_policy", &mut self.runner.kind.init_policy),
+            ("robot", "mjcf", &mut self.robot.mjcf),
+        ]
+    }
+
+    /// This configuration with `f` applied to its file paths.
     fn map_paths(&self, f: impl Fn(&Path) -> PathBuf) -> TrainConfig {
         let mut c = self.clone();
-        for p in [
-            &mut c.map.dir,
-            &mut c.tasks.file,
-            &mut c.runner.init_policy,
-            &mut c.robot.mjcf,
-        ]
-        .into_iter()
-        .flatten()
-        {
-            *p = f(p);
+        for (_, _, p) in c.paths_mut() {
+            if let Some(p) = p {
+                *p = f(p);
+            }
         }
         c
     }
@@ -46,5 +51,18 @@ impl TrainConfig {
     /// exist), for comparing two configurations by the files they name.
     pub fn with_canonical_paths(&self) -> TrainConfig {
         self.map_paths(|p| p.canonicalize().unwrap_or_else(|_| p.to_path_buf()))
+    }
+}
+
+/// Applies `f` to the file paths [`TrainConfig::paths_mut`] names that a
+/// raw training table holds (an experiment's `[train]` table, which a
+/// variant's overrides are merged into before it is read as a whole).
+pub fn map_table_paths(train: &mut toml::Table, f: impl Fn(&Path) -> PathBuf) {
+    for (table, key, _) in TrainConfig::default().paths_mut() {
+        if let Some(toml::Value::Table(t)) = train.get_mut(table)
+            && let Some(toml::Value::String(p)) = t.get_mut(key)
+        {
+            *p = f(Path::new(p.as_str())).display().to_string();
+        }
     }
 }

@@ -1,99 +1,72 @@
-//! The run folder: a new run needs a folder without a run in it and gets
-//! its effective `config.toml`; a resume reads the configuration the run was
-//! started with, letting only the stopping rules and the display change.
+//! A training run's folder: [`TrainConfig`] as the run core's [`RunFile`]
+//! (its start copies the robot and the initial policy into the folder and
+//! records the CPU kernels; a resume checks the kernels), and the copy of a
+//! run's configuration into another folder.
 
 use std::path::{Path, PathBuf};
 
-use crate::config::{RUN_INIT_POLICY_FILE, RUN_ROBOT_FILE, TrainConfig};
+use crate::config::TrainConfig;
+use crate::config::TrainRunner;
+use crate::core::folder::{RunFile, RunKind, RunLayout};
+use crate::core::settings::Runner;
 use crate::error::{Result, TrainError};
 
-/// Prepares the run folder: a new run needs a folder without a run in it,
-/// and gets the effective configuration; a resume reads the configuration
-/// the run was started with. Returns the configuration to use.
-pub fn prepare_run_dir(cfg: Option<&TrainConfig>, out: &Path, resume: bool) -> Result<TrainConfig> {
-    let saved = out.join("config.toml");
-    if let Some(c) = cfg {
-        check_kernels(c, None)?;
-    }
-    if resume {
-        if !saved.is_file() {
-            return Err(TrainError::Checkpoint {
-                path: out.to_path_buf(),
-                reason: "no run to resume here (config.toml is missing)".into(),
-            });
-        }
-        let run_cfg = TrainConfig::load(&saved)?;
-        check_kernels(&run_cfg, Some(&saved))?;
-        warn_other_kernels(&run_cfg.cpu, out);
-        if let Some(c) = cfg {
-            // Paths compare as the files they name (`out/../x` is `x`).
-            let mut a = c.with_canonical_paths();
-            let mut b = run_cfg.with_canonical_paths();
-            // Only the stopping rules and the display may change on a resume.
-            a.runner.max_iterations = 0;
-            b.runner.max_iterations = 0;
-            a.runner.max_wall_s = 0.0;
-            b.runner.max_wall_s = 0.0;
-            a.runner.max_env_steps = 0;
-            b.runner.max_env_steps = 0;
-            a.runner.progress = b.runner.progress;
-            a.cpu = b.cpu.clone();
-            // The robot and the initial policy are the run's copies: the
-            // same when the files given hold the same bytes.
-            if same_bytes(&a.robot.mjcf, &b.robot.mjcf) {
-                a.robot = b.robot.clone();
-            }
-            if same_bytes(&a.runner.init_policy, &b.runner.init_policy) {
-                a.runner.init_policy = b.runner.init_policy.clone();
-            }
-            if a != b {
-                return Err(TrainError::Config {
-                    file: Some(saved),
-                    field: "(whole file)".into(),
-                    reason: "the configuration given differs from the run's beyond its stopping \
-                             rules; resume without --config, or start a new run"
-                        .into(),
-                });
-            }
-            let mut merged = run_cfg;
-            merged.runner.max_iterations = c.runner.max_iterations;
-            merged.runner.max_wall_s = c.runner.max_wall_s;
-            merged.runner.max_env_steps = c.runner.max_env_steps;
-            merged.runner.progress = c.runner.progress;
-            return Ok(merged);
-        }
-        return Ok(run_cfg);
-    }
-    let cfg = cfg.expect("a new run needs a configuration");
-    if saved.exists() {
-        return Err(TrainError::io(
-            out,
-            "already holds a run (config.toml); pass --resume to continue it or choose another --out",
-        ));
-    }
-    std::fs::create_dir_all(out).map_err(|e| TrainError::io(out, e))?;
-    let mut run_cfg = cfg.clone();
-    run_cfg.cpu = tacl_learn::CpuRecord::current();
-    keep_own_files(&mut run_cfg, out)?;
-    write_config(&run_cfg, out)?;
-    Ok(run_cfg)
-}
+impl RunFile for TrainConfig {
+    type Kind = TrainRunner;
+    const KIND: RunKind = RunKind::Training;
 
-/// Saves a resume's stopping rules in the run's config.toml, as a start's
-/// are, so that a later resume without them keeps them. Called once the
-/// resume point has loaded: a refused resume leaves the run as it was.
-pub fn record_resume_rules(cfg: &TrainConfig, out: &Path) -> Result<()> {
-    let saved = TrainConfig::load(&out.join("config.toml"))?;
-    if saved != *cfg {
-        write_config(cfg, out)?;
+    fn runner(&self) -> &Runner<TrainRunner> {
+        &self.runner
     }
-    Ok(())
+
+    fn runner_mut(&mut self) -> &mut Runner<TrainRunner> {
+        &mut self.runner
+    }
+
+    fn load(path: &Path) -> Result<Self> {
+        TrainConfig::load(path)
+    }
+
+    fn write(&self, dir: &Path) -> Result<()> {
+        write_config(self, dir)
+    }
+
+    fn check_start(&self, saved: Option<&Path>) -> Result<()> {
+        check_kernels(self, saved)
+    }
+
+    fn comparable(&self, run: &Self) -> (Self, Self) {
+        // Paths compare as the files they name (`out/../x` is `x`).
+        let mut a = self.with_canonical_paths();
+        let b = run.with_canonical_paths();
+        a.cpu = b.cpu.clone();
+        // The robot and the initial policy are the run's copies: the same
+        // when the files given hold the same bytes.
+        if same_bytes(&a.robot.mjcf, &b.robot.mjcf) {
+            a.robot = b.robot.clone();
+        }
+        if same_bytes(&a.runner.kind.init_policy, &b.runner.kind.init_policy) {
+            a.runner.kind.init_policy = b.runner.kind.init_policy.clone();
+        }
+        (a, b)
+    }
+
+    fn start(&self, dir: &Path) -> Result<Self> {
+        let mut run = self.clone();
+        run.cpu = tacl_learn::CpuRecord::current();
+        keep_own_files(&mut run, dir)?;
+        Ok(run)
+    }
+
+    fn on_resume(&self, dir: &Path) {
+        warn_other_kernels(&self.cpu, dir);
+    }
 }
 
 /// Refuses `runner.cpu_kernels = "portable"` in a process that did not
 /// start with its environment: libtorch has read its variables by now.
 fn check_kernels(cfg: &TrainConfig, file: Option<&Path>) -> Result<()> {
-    let missing = cfg.runner.cpu_kernels.missing_env();
+    let missing = cfg.runner.kind.cpu_kernels.missing_env();
     if missing.is_empty() {
         return Ok(());
     }
@@ -120,7 +93,7 @@ fn warn_other_kernels(started: &tacl_learn::CpuRecord, out: &Path) {
     if !now.same_kernels(started) {
         eprintln!(
             "warning: {} started on {}; this machine runs {}: from here on the run is not the \
-             one the first machine would compute (runner.cpu_kernels = \"portable\" repeats \
+             one the first machine would compute (runner.kind.cpu_kernels = \"portable\" repeats \
              across CPUs)",
             out.display(),
             started.summary(),
@@ -132,7 +105,7 @@ fn warn_other_kernels(started: &tacl_learn::CpuRecord, out: &Path) {
 /// Writes `cfg` as `dir`'s `config.toml`, its paths relative to `dir`: a run
 /// folder committed inside a repository names the same files from any clone.
 pub fn write_config(cfg: &TrainConfig, dir: &Path) -> Result<()> {
-    let saved = dir.join("config.toml");
+    let saved = RunLayout::new(dir).config(RunKind::Training);
     let text =
         toml::to_string(&cfg.with_paths_relative_to(dir)).map_err(|e| TrainError::io(&saved, e))?;
     tacl_terrain::io::write_bytes_atomic(
@@ -148,8 +121,8 @@ pub fn write_config(cfg: &TrainConfig, dir: &Path) -> Result<()> {
 /// nothing outside a run folder.
 fn keep_own_files(cfg: &mut TrainConfig, dir: &Path) -> Result<()> {
     for (p, name) in [
-        (&mut cfg.robot.mjcf, RUN_ROBOT_FILE),
-        (&mut cfg.runner.init_policy, RUN_INIT_POLICY_FILE),
+        (&mut cfg.robot.mjcf, RunLayout::ROBOT),
+        (&mut cfg.runner.kind.init_policy, RunLayout::INIT_POLICY),
     ] {
         if let Some(p) = p {
             let bytes = std::fs::read(&*p).map_err(|e| TrainError::io(&*p, e))?;
@@ -165,7 +138,7 @@ fn keep_own_files(cfg: &mut TrainConfig, dir: &Path) -> Result<()> {
 /// from the run folder `src` into the folder `dst`, its paths rewritten for
 /// the new place.
 pub fn copy_config(src: &Path, dst: &Path) -> Result<()> {
-    let mut cfg = TrainConfig::load(&src.join("config.toml"))?;
+    let mut cfg = TrainConfig::load(&RunLayout::new(src).config(RunKind::Training))?;
     std::fs::create_dir_all(dst).map_err(|e| TrainError::io(dst, e))?;
     // The copy gets its own (also when the run named a file elsewhere, as
     // runs started before runs kept their initial policy did).
@@ -182,63 +155,5 @@ fn same_bytes(a: &Option<PathBuf>, b: &Option<PathBuf>) -> bool {
             _ => false,
         },
         _ => false,
-    }
-}
-
-/// Undoes a start that failed: created armed for a new run, it records what
-/// the folder held; dropped while still armed (an error or a panic before
-/// the run's first checkpoint), it removes what the start added, the folder
-/// itself when the start made it. So a corrected rerun finds the folder as
-/// it was.
-pub struct StartGuard {
-    dir: std::path::PathBuf,
-    armed: bool,
-    existed: bool,
-    before: std::collections::BTreeSet<std::ffi::OsString>,
-}
-
-impl StartGuard {
-    /// Records `dir`; `armed` false (a resume) makes the guard do nothing.
-    pub fn new(dir: &Path, armed: bool) -> Self {
-        let existed = dir.exists();
-        let before = std::fs::read_dir(dir)
-            .into_iter()
-            .flatten()
-            .flatten()
-            .map(|e| e.file_name())
-            .collect();
-        Self {
-            dir: dir.to_path_buf(),
-            armed,
-            existed,
-            before,
-        }
-    }
-
-    /// The start went through: keep everything.
-    pub fn disarm(&mut self) {
-        self.armed = false;
-    }
-}
-
-impl Drop for StartGuard {
-    fn drop(&mut self) {
-        if !self.armed {
-            return;
-        }
-        if !self.existed {
-            let _ = std::fs::remove_dir_all(&self.dir);
-            return;
-        }
-        for e in std::fs::read_dir(&self.dir).into_iter().flatten().flatten() {
-            if !self.before.contains(&e.file_name()) {
-                let p = e.path();
-                let _ = if p.is_dir() {
-                    std::fs::remove_dir_all(&p)
-                } else {
-                    std::fs::remove_file(&p)
-                };
-            }
-        }
     }
 }

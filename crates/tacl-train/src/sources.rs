@@ -9,16 +9,18 @@ use crate::method::Method;
 use crate::tasks::{FileTasks, RandomFeasibleTasks, TrainingTasks};
 use crate::terrain::Terrain;
 
-/// Builds the method's task source for a run.
+/// Builds the method's task source for `num_envs` environments (this
+/// rank's share of `cfg.runner.num_envs`).
 pub fn task_source(
     method: Method,
     cfg: &TrainConfig,
     terrain: &Terrain,
+    num_envs: usize,
     run_dir: &Path,
 ) -> Result<Box<dyn TrainingTasks>> {
     Ok(match method {
         Method::Tacl | Method::TaclNoCvae => Box::new(TaclTasks::new(
-            terrain.tacl(cfg, method.cvae())?,
+            terrain.tacl(cfg, method.cvae(), num_envs)?,
             method,
             run_dir,
         )),
@@ -31,7 +33,7 @@ pub fn task_source(
             })?;
             Box::new(HclTasks::new(
                 lanes,
-                cfg.runner.num_envs,
+                num_envs,
                 cfg.env.episode.episode_length_s as f32,
                 cfg.seed,
             )?)

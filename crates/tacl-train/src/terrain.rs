@@ -133,14 +133,19 @@ impl Terrain {
         )?)
     }
 
-    /// The TACL loop of a run on this map (`cvae`: the paper's model,
-    /// otherwise the ablation).
-    pub fn tacl(&self, cfg: &TrainConfig, cvae: bool) -> Result<tacl_curriculum::tacl::Tacl> {
+    /// The TACL loop of `num_envs` environments on this map (`cvae`: the
+    /// paper's model, otherwise the ablation).
+    pub fn tacl(
+        &self,
+        cfg: &TrainConfig,
+        cvae: bool,
+        num_envs: usize,
+    ) -> Result<tacl_curriculum::tacl::Tacl> {
         tacl_curriculum::tacl::Tacl::new(
             cfg.curriculum.clone(),
             self.energy(cfg)?,
             cfg.tasks.sampler.clone(),
-            cfg.runner.num_envs,
+            num_envs,
             cvae,
             cfg.seed,
         )

@@ -30,7 +30,7 @@ fn a_run_tree_moved_elsewhere_loads_and_resumes_with_its_initial_policy() {
     // A second run from the first one's policy, named through `..`, in a
     // folder two levels deeper.
     let mut second = cfg.clone();
-    second.runner.init_policy =
+    second.runner.kind.init_policy =
         Some(repo.join("policies/first/../first/checkpoints/ckpt_00000002/policy.safetensors"));
     let b = repo.join("results/study/runs/b");
     run(Some(&second), &b, false);
@@ -55,10 +55,10 @@ fn a_run_tree_moved_elsewhere_loads_and_resumes_with_its_initial_policy() {
     let b = moved.join("results/study/runs/b");
     let loaded = TrainConfig::load(&b.join("config.toml")).unwrap();
     let want = b.join("initial-policy.safetensors");
-    assert_eq!(loaded.runner.init_policy.unwrap(), want);
+    assert_eq!(loaded.runner.kind.init_policy.unwrap(), want);
     let mut longer = second.clone();
     longer.runner.max_iterations = 4;
-    longer.runner.init_policy =
+    longer.runner.kind.init_policy =
         Some(moved.join(
             "results/study/../../policies/first/checkpoints/ckpt_00000002/policy.safetensors",
         ));
@@ -72,7 +72,7 @@ fn a_run_tree_moved_elsewhere_loads_and_resumes_with_its_initial_policy() {
     tacl_train::run_dir::copy_config(&b, &copy).unwrap();
     let c = TrainConfig::load(&copy.join("config.toml")).unwrap();
     assert_eq!(
-        c.runner.init_policy.unwrap(),
+        c.runner.kind.init_policy.unwrap(),
         copy.join("initial-policy.safetensors")
     );
     assert_eq!(

@@ -76,9 +76,30 @@ fn a_run_stopped_off_the_save_interval_resumes_exactly() {
     assert_eq!(run(Some(&brief), &by_wall, false).unwrap(), 1);
     assert_eq!(run(Some(&cfg), &by_wall, true).unwrap(), 6);
 
+    // Committed as results keep a run: the log compressed, only the
+    // newest checkpoint (a resume point) with its optimiser state.
+    let committed = root.path().join("committed");
+    let mut four = cfg.clone();
+    four.runner.max_iterations = 4;
+    assert_eq!(run(Some(&four), &committed, false).unwrap(), 4);
+    let layout = tacl_train::core::folder::RunLayout::new(&committed);
+    layout.compress_metrics_into(&committed).unwrap();
+    std::fs::remove_file(layout.metrics()).unwrap();
+    std::fs::remove_dir_all(committed.join("checkpoints/ckpt_00000002")).unwrap();
+    assert_eq!(
+        layout.read_metrics().unwrap().lines().count(),
+        4,
+        "the compressed log reads back"
+    );
+    assert_eq!(run(Some(&cfg), &committed, true).unwrap(), 6);
+    assert!(
+        !layout.metrics_gz().exists(),
+        "the resume unpacked the log and goes on in metrics.jsonl"
+    );
+
     let want = logs(&full);
     assert_eq!(want.len(), 6);
-    for dir in [&by_it, &by_wall] {
+    for dir in [&by_it, &by_wall, &committed] {
         let got = logs(dir);
         assert_eq!(got.len(), 6, "{}: one line per iteration", dir.display());
         for (i, (a, b)) in want.iter().zip(&got).enumerate() {
@@ -151,7 +172,7 @@ fn non_finite_weights_are_refused_by_tensor_and_a_failed_start_leaves_nothing() 
     // folder is gone again (a corrected rerun is not refused).
     let b = root.path().join("b");
     let mut with_init = cfg.clone();
-    with_init.runner.init_policy = Some(nan_file.clone());
+    with_init.runner.kind.init_policy = Some(nan_file.clone());
     let e = run(Some(&with_init), &b, false).err().unwrap().to_string();
     assert!(e.contains(&name), "{e}");
     // Named as the file configured, not as the run folder's copy that the

@@ -157,7 +157,7 @@ fn a_new_run_refuses_a_folder_that_holds_one_and_bad_fields_are_named() {
 #[test]
 fn the_action_delay_schedule_counts_iterations_done() {
     let mut c = tacl_train::TrainConfig::default();
-    c.runner.action_delay_from_iteration = 8000;
+    c.runner.kind.action_delay_from_iteration = 8000;
     assert_eq!(c.action_delay_at(7999), 0);
     assert_eq!(c.action_delay_at(8000), 1);
     // A checkpoint after n iterations last trained with iteration n - 1's.
@@ -169,7 +169,7 @@ fn the_action_delay_schedule_counts_iterations_done() {
     c.env.control.action_delay_steps = 2;
     assert_eq!(c.trained_action_delay(0), 2);
     assert_eq!(c.action_delay_at(9000), 2);
-    c.runner.action_delay_from_iteration = 0;
+    c.runner.kind.action_delay_from_iteration = 0;
     c.env.control.action_delay_steps = 0;
     assert_eq!(c.trained_action_delay(9766), 0);
 }
@@ -181,7 +181,7 @@ fn portable_kernels_are_refused_in_a_process_that_started_without_them() {
         return;
     }
     let mut cfg = tiny_config();
-    cfg.runner.cpu_kernels = tacl_learn::CpuKernels::Portable;
+    cfg.runner.kind.cpu_kernels = tacl_learn::CpuKernels::Portable;
     let root = tempfile::tempdir().unwrap();
     let out = root.path().join("run");
     let e = train(Some(&cfg), &out, &TrainOptions::default())

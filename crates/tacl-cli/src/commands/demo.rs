@@ -29,7 +29,7 @@ pub fn run(a: &DemoArgs) -> Result<()> {
     // The embedded initial policy goes beside the report; the file's own
     // `init_policy` (for `tacl experiment`) is replaced by it. Until the
     // configuration is known good, a failure takes back what was written.
-    let mut guard = tacl_train::run_dir::StartGuard::new(&a.out, true);
+    let mut guard = tacl_train::core::folder::StartGuard::new(&a.out, true);
     std::fs::create_dir_all(&a.out)?;
     let policy = a.out.join("initial-policy.safetensors");
     tacl_terrain::io::write_bytes_atomic(&policy, POLICY)?;

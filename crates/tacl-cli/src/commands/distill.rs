@@ -3,7 +3,8 @@
 use std::path::PathBuf;
 
 use anyhow::Result;
-use tacl_distill::{DistillConfig, DistillOptions};
+use tacl_distill::DistillOptions;
+use tacl_student::DistillConfig;
 
 /// Arguments of `tacl distill`.
 #[derive(clap::Args, Debug)]
@@ -34,7 +35,9 @@ pub struct DistillArgs {
 
 /// Runs `tacl distill`.
 pub fn run(a: &DistillArgs) -> Result<()> {
-    let saved = a.out.join(tacl_distill::run_dir::CONFIG_FILE);
+    let saved = a
+        .out
+        .join(tacl_train::core::folder::RunLayout::DISTILL_CONFIG);
     let mut cfg = match &a.config {
         Some(p) => Some(DistillConfig::load(p)?),
         None if a.resume => saved
@@ -76,17 +79,17 @@ pub fn run(a: &DistillArgs) -> Result<()> {
     }
     let opts = DistillOptions {
         resume: a.resume,
-        stop_after: 0,
+        ..Default::default()
     };
     let s = tacl_distill::distill(cfg.as_ref(), &a.out, &opts)?;
-    println!("iterations          {}", s.iterations);
-    println!("env steps           {}", s.env_steps);
-    println!("wall time           {:.1} s", s.wall_s);
+    println!("iterations          {}", s.run.iterations);
+    println!("env steps           {}", s.run.env_steps);
+    println!("wall time           {:.1} s", s.run.wall_s);
     println!("action loss         {:.4} (last update)", s.action_loss);
     println!(
         "waypoint completion {:.1} % (the student's last episode window)",
-        100.0 * s.waypoint_completion
+        100.0 * s.run.waypoint_completion
     );
-    println!("checkpoint          {}", s.checkpoint.display());
+    println!("checkpoint          {}", s.run.checkpoint.display());
     Ok(())
 }

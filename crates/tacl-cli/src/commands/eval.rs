@@ -90,7 +90,7 @@ pub fn run(a: &EvalArgs) -> Result<()> {
         progress: true,
         action_delay_steps: a.action_delay,
     };
-    let student = tacl_distill::run_dir::is_distill_run(&a.run);
+    let student = tacl_train::core::folder::RunKind::is_distillation(&a.run);
     anyhow::ensure!(
         student || !a.with_teacher,
         "--with-teacher needs a distillation (tacl distill); {} is a training run",
@@ -99,7 +99,7 @@ pub fn run(a: &EvalArgs) -> Result<()> {
     let yaw = a
         .student_yaw
         .as_deref()
-        .map(tacl_distill::config::YawSource::parse)
+        .map(tacl_student::config::YawSource::parse)
         .transpose()?;
     anyhow::ensure!(
         student || yaw.is_none(),
@@ -107,12 +107,12 @@ pub fn run(a: &EvalArgs) -> Result<()> {
         a.run.display()
     );
     let r = if student {
-        tacl_distill::eval::evaluate(&a.run, a.checkpoint, protocol, &opts, yaw)?
+        tacl_student::eval::evaluate(&a.run, a.checkpoint, protocol, &opts, yaw)?
     } else {
         tacl_eval::evaluate(&a.run, a.checkpoint, protocol, &opts)?
     };
     if a.with_teacher {
-        let dir = a.run.join(tacl_distill::run_dir::TEACHER_DIR);
+        let dir = a.run.join(tacl_train::core::folder::RunLayout::TEACHER);
         let t = tacl_eval::evaluate(&dir, None, protocol, &opts)?;
         print_report(protocol, &a.run, &r);
         print_report(protocol, &dir, &t);

@@ -22,14 +22,14 @@ pub struct ExportArgs {
 
 /// Runs `tacl export`.
 pub fn run(a: &ExportArgs) -> Result<()> {
-    if tacl_distill::run_dir::is_distill_run(&a.run) {
-        let s = tacl_distill::export::export_onnx(&a.run, a.checkpoint, &a.onnx)?;
+    if tacl_train::core::folder::RunKind::is_distillation(&a.run) {
+        let s = tacl_student::export::export_onnx(&a.run, a.checkpoint, &a.onnx)?;
         println!(
             "exported the student of {} (iteration {}): actor {}, encoder {}",
             a.run.display(),
             s.state.iteration,
             a.onnx.display(),
-            tacl_distill::export::encoder_path(&a.onnx).display()
+            tacl_student::export::encoder_path(&a.onnx).display()
         );
         return Ok(());
     }

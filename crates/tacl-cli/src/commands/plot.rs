@@ -1,4 +1,5 @@
-//! `tacl plot`: learning curves of a run from its metrics.jsonl, as PNG
+//! `tacl plot`: learning curves of a run from its metrics.jsonl (or
+//! metrics.jsonl.gz), as PNG
 //! (a distillation's: its losses and the student's episodes).
 
 use std::path::PathBuf;
@@ -23,12 +24,12 @@ type Pick = fn(&MetricsRecord) -> Option<f64>;
 
 /// Runs `tacl plot`.
 pub fn run(a: &PlotArgs) -> Result<()> {
-    if tacl_distill::run_dir::is_distill_run(&a.run) {
+    if tacl_train::core::folder::RunKind::is_distillation(&a.run) {
         return plot_distill(a);
     }
-    let path = a.run.join("metrics.jsonl");
-    let text = std::fs::read_to_string(&path)
-        .with_context(|| format!("{}: cannot read", path.display()))?;
+    let path = a.run.join(tacl_train::core::folder::RunLayout::METRICS);
+    // Plain, or compressed as committed results keep it.
+    let text = tacl_train::core::folder::RunLayout::new(&a.run).read_metrics()?;
     let recs: Vec<MetricsRecord> = text
         .lines()
         .enumerate()
@@ -130,9 +131,9 @@ pub fn run(a: &PlotArgs) -> Result<()> {
 /// against environment steps.
 fn plot_distill(a: &PlotArgs) -> Result<()> {
     use tacl_distill::metrics::DistillRecord;
-    let path = a.run.join("metrics.jsonl");
-    let text = std::fs::read_to_string(&path)
-        .with_context(|| format!("{}: cannot read", path.display()))?;
+    let path = a.run.join(tacl_train::core::folder::RunLayout::METRICS);
+    // Plain, or compressed as committed results keep it.
+    let text = tacl_train::core::folder::RunLayout::new(&a.run).read_metrics()?;
     let recs: Vec<DistillRecord> = text
         .lines()
         .enumerate()

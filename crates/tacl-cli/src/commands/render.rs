@@ -52,7 +52,7 @@ impl ReplayArgs {
         let yaw = self
             .student_yaw
             .as_deref()
-            .map(tacl_distill::config::YawSource::parse)
+            .map(tacl_student::config::YawSource::parse)
             .transpose()?;
         let mut r = Replay::open(
             &self.run,

@@ -34,7 +34,9 @@ pub fn run(a: &TrainArgs) -> Result<()> {
     let mut cfg = match &a.config {
         Some(p) => Some(TrainConfig::load(p)?),
         None if a.resume => {
-            let saved = a.out.join("config.toml");
+            let saved = a
+                .out
+                .join(tacl_train::core::folder::RunLayout::TRAIN_CONFIG);
             saved
                 .is_file()
                 .then(|| TrainConfig::load(&saved))
@@ -53,7 +55,7 @@ pub fn run(a: &TrainArgs) -> Result<()> {
             c.tasks.source = tacl_train::Method::parse(m)?;
         }
         c.validate()?;
-        crate::kernels::ensure(c.runner.cpu_kernels)?;
+        crate::kernels::ensure(c.runner.kind.cpu_kernels)?;
     }
     let comm = tacl_dist::world();
     if let Some(n) = tacl_dist::launched_by_mpi()

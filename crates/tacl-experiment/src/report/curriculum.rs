@@ -32,7 +32,7 @@ fn crossed_bin(h: f32) -> usize {
 fn frontier_rows(name: &str, run_dir: &Path, map: &HeightMap) -> String {
     let nb = CROSSED_BINS_M.len() - 1;
     let mut rows = String::new();
-    let Some((it, dir)) = tacl_train::checkpoint::Checkpoints::new(run_dir).latest() else {
+    let Some((it, dir)) = tacl_train::core::checkpoint::Checkpoints::new(run_dir).latest() else {
         return rows;
     };
     let Ok(state) = TaclState::read(&dir.join("tasks")) else {

@@ -107,14 +107,17 @@ impl<'a> Ctx<'a> {
 fn kernels_line(ctx: &Ctx, md: &mut String) {
     let mut seen: Vec<(String, Vec<&str>)> = Vec::new();
     for r in ctx.runs {
-        let Ok(c) = tacl_train::TrainConfig::load(&ctx.layout.run_dir(&r.name).join("config.toml"))
-        else {
+        let Ok(c) = tacl_train::TrainConfig::load(
+            &ctx.layout
+                .run_dir(&r.name)
+                .join(tacl_train::core::folder::RunLayout::TRAIN_CONFIG),
+        ) else {
             continue;
         };
         let k = format!(
             "{} (`runner.cpu_kernels = \"{}\"`)",
             c.cpu.summary(),
-            c.runner.cpu_kernels.name()
+            c.runner.kind.cpu_kernels.name()
         );
         match seen.iter_mut().find(|(s, _)| *s == k) {
             Some((_, names)) => names.push(&r.name),

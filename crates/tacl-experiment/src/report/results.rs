@@ -46,9 +46,11 @@ pub(crate) fn headline(ctx: &Ctx, md: &mut String) -> Result<Summary> {
             let walls: Vec<f64> = ctx
                 .runs_of(m)
                 .filter_map(|r| {
-                    tacl_train::checkpoint::Checkpoints::new(&layout.run_dir(&r.name))
+                    tacl_train::core::checkpoint::Checkpoints::new(&layout.run_dir(&r.name))
                         .latest()
-                        .and_then(|(_, d)| tacl_train::checkpoint::Checkpoints::read_state(&d).ok())
+                        .and_then(|(_, d)| {
+                            tacl_train::core::checkpoint::Checkpoints::read_state(&d).ok()
+                        })
                 })
                 .map(|s| s.wall_s)
                 .collect();

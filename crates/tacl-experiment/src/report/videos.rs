@@ -16,7 +16,7 @@ use tacl_eval::Protocol;
 use tacl_render::pick::{MAX_TRIES, Pick, find, wants};
 use tacl_render::replay::Replay;
 use tacl_render::trial::TrialVideo;
-use tacl_train::checkpoint::Checkpoints;
+use tacl_train::core::checkpoint::Checkpoints;
 
 use super::Ctx;
 

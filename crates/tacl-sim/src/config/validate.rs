@@ -1,19 +1,10 @@
 //! Reading an [`EnvConfig`] from TOML and checking every field against the
 //! range its documentation gives, so bad input names its field and range.
 
+use tacl_terrain::range::check;
+
 use super::EnvConfig;
 use crate::error::{Result, SimError};
-
-fn check(field: &str, ok: bool, range: &str, v: impl std::fmt::Display) -> Result<()> {
-    if ok {
-        Ok(())
-    } else {
-        Err(SimError::Config {
-            field: field.to_string(),
-            reason: format!("{v} is outside the range {range}"),
-        })
-    }
-}
 
 fn check_pair(field: &str, r: [f64; 2], lo: f64, hi: f64) -> Result<()> {
     let ok = r[0].is_finite() && r[1].is_finite() && lo <= r[0] && r[0] <= r[1] && r[1] <= hi;
@@ -22,7 +13,8 @@ fn check_pair(field: &str, r: [f64; 2], lo: f64, hi: f64) -> Result<()> {
         ok,
         &format!("lo <= hi within [{lo}, {hi}]"),
         format!("[{}, {}]", r[0], r[1]),
-    )
+    )?;
+    Ok(())
 }
 
 impl EnvConfig {
@@ -46,6 +38,18 @@ impl EnvConfig {
 
     /// Checks every field against its documented range.
     pub fn validate(&self) -> Result<()> {
+        self.check_rewards_and_control()?;
+        self.check_episode()?;
+        self.check_goals()?;
+        self.check_termination()?;
+        self.check_randomization()?;
+        self.check_physics()?;
+        self.check_segments()?;
+        Ok(())
+    }
+
+    /// The reward scales and `[control]`.
+    fn check_rewards_and_control(&self) -> Result<()> {
         let c = &self.control;
         // Reward scales, each finite and at most 10^4 in size.
         for (name, v) in self.rewards.named_scales() {
@@ -100,6 +104,11 @@ impl EnvConfig {
             "[0, 7]",
             c.action_delay_steps,
         )?;
+        Ok(())
+    }
+
+    /// `[episode]`.
+    fn check_episode(&self) -> Result<()> {
         let e = &self.episode;
         check(
             "episode.episode_length_s",
@@ -126,6 +135,11 @@ impl EnvConfig {
             "(0, 3600]",
             e.command_resample_s,
         )?;
+        Ok(())
+    }
+
+    /// `[goals]`.
+    fn check_goals(&self) -> Result<()> {
         let g = &self.goals;
         check(
             "goals.reach_radius_m",
@@ -145,6 +159,11 @@ impl EnvConfig {
             "[1, 100]",
             g.refresh_steps,
         )?;
+        Ok(())
+    }
+
+    /// `[termination]`.
+    fn check_termination(&self) -> Result<()> {
         let t = &self.termination;
         check(
             "termination.max_roll_rad",
@@ -164,6 +183,11 @@ impl EnvConfig {
             "(0, 10]",
             t.fall_depth_m,
         )?;
+        Ok(())
+    }
+
+    /// `[randomization]`.
+    fn check_randomization(&self) -> Result<()> {
         let r = &self.randomization;
         check_pair("randomization.friction_range", r.friction_range, 0.0, 10.0)?;
         check_pair("randomization.added_mass_kg", r.added_mass_kg, -5.0, 20.0)?;
@@ -192,6 +216,11 @@ impl EnvConfig {
             "[1, 256]",
             r.model_buckets,
         )?;
+        Ok(())
+    }
+
+    /// `[physics]`.
+    fn check_physics(&self) -> Result<()> {
         let p = &self.physics;
         for (field, v) in [
             ("physics.solver_iterations", p.solver_iterations),
@@ -201,6 +230,11 @@ impl EnvConfig {
                 check(field, (1..=1000).contains(&n), "[1, 1000]", n)?;
             }
         }
+        Ok(())
+    }
+
+    /// `[segments]`.
+    fn check_segments(&self) -> Result<()> {
         let s = &self.segments;
         check(
             "segments.time_tolerance_s",

@@ -28,7 +28,7 @@ mod step;
 mod terminations;
 
 pub use segment::{SegmentEnd, SegmentOutcome};
-pub use step::EpisodeInfo;
+pub use step::{EpisodeInfo, waypoint_completion};
 
 use super::obs::N_OBS;
 use crate::config::EnvConfig;

@@ -40,6 +40,20 @@ pub struct EpisodeInfo {
     pub command_mps: f32,
 }
 
+/// Waypoint completion: the share of a trajectory's `num_goals` waypoints
+/// reached (0 for a trajectory without any), the one definition that
+/// training logs, evaluations and the Python package report.
+pub fn waypoint_completion(goals_reached: u32, num_goals: u32) -> f64 {
+    goals_reached as f64 / num_goals.max(1) as f64
+}
+
+impl EpisodeInfo {
+    /// The episode's [`waypoint_completion`].
+    pub fn waypoint_completion(&self) -> f64 {
+        waypoint_completion(self.goals_reached, self.num_goals)
+    }
+}
+
 // Joint loops index several per-joint arrays at once; a range reads best.
 #[allow(clippy::needless_range_loop)]
 impl EnvState {

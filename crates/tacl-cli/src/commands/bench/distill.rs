@@ -6,8 +6,9 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use serde::Serialize;
+use tacl_distill::DistillOptions;
 use tacl_distill::metrics::DistillRecord;
-use tacl_distill::{DistillConfig, DistillOptions};
+use tacl_student::DistillConfig;
 
 #[derive(clap::Args, Debug)]
 pub struct DistillArgs {
@@ -88,7 +89,7 @@ pub fn run(a: &DistillArgs) -> Result<()> {
             cfg.runner.num_envs, cfg.runner.steps_per_env, a.iterations
         );
         tacl_distill::distill(Some(&cfg), &out, &DistillOptions::default())?;
-        let text = std::fs::read_to_string(out.join("metrics.jsonl"))?;
+        let text = std::fs::read_to_string(out.join(tacl_train::core::folder::RunLayout::METRICS))?;
         let recs: Vec<DistillRecord> = text
             .lines()
             .skip(1)

@@ -93,7 +93,7 @@ fn load(a: &TrainArgs) -> Result<(TrainConfig, PathBuf)> {
 /// Runs `tacl bench train`.
 pub fn run(a: &TrainArgs) -> Result<()> {
     let (cfg, path) = load(a)?;
-    crate::kernels::ensure(cfg.runner.cpu_kernels)?;
+    crate::kernels::ensure(cfg.runner.kind.cpu_kernels)?;
     super::check_threads(&a.threads)?;
     let threads = if a.threads.is_empty() {
         vec![cfg.runner.num_threads]

@@ -1,4 +1,5 @@
-//! Run logs: `metrics.jsonl` (one JSON object per iteration) and TensorBoard
+//! Run logs: `metrics.jsonl` (one JSON object per iteration; a resume
+//! unpacks a committed run's `metrics.jsonl.gz` first) and TensorBoard
 //! event files under `tb/`, with the same scalars. Records are
 //! [`crate::metrics::MetricsRecord`]s in a training run.
 
@@ -28,7 +29,15 @@ impl Logger {
     /// `metrics.jsonl` past it (written after the checkpoint, before the kill)
     /// are dropped first, so the file reads as one uninterrupted run.
     pub fn open(run_dir: &Path, resume_from: Option<u64>) -> Result<Self> {
-        let jsonl_path = run_dir.join("metrics.jsonl");
+        let layout = crate::core::folder::RunLayout::new(run_dir);
+        let jsonl_path = layout.metrics();
+        if resume_from.is_some() && !jsonl_path.exists() && layout.metrics_gz().is_file() {
+            // A committed run keeps its log compressed: unpack it to go on.
+            let text = layout.read_metrics()?;
+            tacl_terrain::io::write_bytes_atomic(&jsonl_path, text.as_bytes())?;
+            fs::remove_file(layout.metrics_gz())
+                .map_err(|e| TrainError::io(&layout.metrics_gz(), e))?;
+        }
         if let Some(it) = resume_from
             && jsonl_path.exists()
         {
@@ -53,7 +62,7 @@ impl Logger {
             .append(true)
             .open(&jsonl_path)
             .map_err(|e| TrainError::io(&jsonl_path, e))?;
-        let tb = SummaryWriter::new(run_dir.join("tb"));
+        let tb = SummaryWriter::new(run_dir.join(crate::core::folder::RunLayout::TENSORBOARD));
         Ok(Self {
             jsonl,
             jsonl_path,

@@ -7,14 +7,14 @@ use std::path::Path;
 use tacl_eval::eval::{Subject, check_options, evaluate_policy};
 use tacl_eval::{EvalOptions, EvalReport, Protocol};
 use tacl_learn::tch::Device;
-use tacl_train::checkpoint::Checkpoints;
+use tacl_train::core::checkpoint::Checkpoints;
 use tacl_train::error::TrainError;
 
-use crate::checkpoint::WEIGHTS_FILE;
 use crate::config::{DistillConfig, YawSource};
 use crate::policy::StudentPolicy;
-use crate::run_dir::{CONFIG_FILE, load_teacher};
+use crate::run_dir::load_teacher;
 use crate::student::Student;
+use tacl_train::core::folder::{RunKind, RunLayout};
 
 /// A distillation's student at one checkpoint, on the CPU.
 pub struct LoadedStudent {
@@ -25,13 +25,13 @@ pub struct LoadedStudent {
     /// The student with the checkpoint's weights.
     pub student: Student,
     /// Iterations and environment steps of the checkpoint.
-    pub state: tacl_train::checkpoint::RunnerState,
+    pub state: tacl_train::core::checkpoint::RunnerState,
 }
 
 /// Loads the checkpoint `iteration` (the newest when `None`) of the
 /// distillation in `run_dir`.
 pub fn load_student(run_dir: &Path, iteration: Option<u64>) -> tacl_train::Result<LoadedStudent> {
-    let config = DistillConfig::load(&run_dir.join(CONFIG_FILE))?;
+    let config = DistillConfig::load(&RunLayout::new(run_dir).config(RunKind::Distillation))?;
     let teacher = load_teacher(run_dir)?;
     let student = Student::new(
         &teacher.ppo,
@@ -53,7 +53,7 @@ pub fn load_student(run_dir: &Path, iteration: Option<u64>) -> tacl_train::Resul
         }
     };
     let state = Checkpoints::read_state(&dir)?;
-    tacl_learn::load_weights(&student.vs, &dir.join(WEIGHTS_FILE))?;
+    tacl_learn::load_weights(&student.vs, &dir.join(RunLayout::STUDENT))?;
     Ok(LoadedStudent {
         config,
         teacher,
@@ -74,8 +74,8 @@ pub fn evaluate(
 ) -> tacl_eval::Result<EvalReport> {
     check_options(opts)?;
     // Before libtorch's workers start: they inherit it.
-    let cfg = DistillConfig::load(&run_dir.join(CONFIG_FILE))?;
-    let _denormals = tacl_learn::denormal::flush_denormals(cfg.runner.flush_denormals);
+    let cfg = DistillConfig::load(&RunLayout::new(run_dir).config(RunKind::Distillation))?;
+    let _denormals = tacl_learn::denormal::flush_denormals(cfg.runner.kind.flush_denormals);
     tacl_learn::tch::set_num_threads(opts.num_threads as i32);
     let s = load_student(run_dir, iteration)?;
     let mut policy = StudentPolicy::new(

@@ -9,8 +9,9 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 use tacl_learn::student::StudentConfig;
 use tacl_sim::camera::DepthCameraConfig;
+use tacl_terrain::range::check;
 use tacl_train::Method;
-use tacl_train::config::check;
+use tacl_train::core::settings::{LoopDefaults, Runner, RunnerKind};
 use tacl_train::error::{Result, TrainError};
 
 /// Everything `tacl distill` reads.
@@ -57,43 +58,17 @@ pub struct TeacherRef {
     pub checkpoint: Option<u64>,
 }
 
-/// Loop sizes of a distillation.
+/// The `[runner]` table of a distillation: the shared loop settings
+/// ([`Runner`]) and the distillation's own fields ([`DistillRunnerKind`]).
+pub type DistillRunner = Runner<DistillRunnerKind>;
+
+/// The distillation's own fields of `[runner]`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct DistillRunner {
-    /// Parallel environments, each with a camera. Reference 192 (on a GPU);
-    /// CPU profile 64. Range [1, 65536].
-    pub num_envs: usize,
-    /// Simulation, camera and libtorch threads. Range [1, 256].
-    pub num_threads: usize,
-    /// Policy steps per environment per iteration: one update each, with
-    /// backpropagation through the GRU over the iteration's frames.
-    /// Reference 120 (24 frames). Range [1, 10000].
-    pub steps_per_env: usize,
-    /// Iterations to run (reference: 5 000 to 10 000). Range [1, 10^9].
-    pub max_iterations: u64,
-    /// Environment steps to run at most (0: no limit). Range [0, 10^15].
-    pub max_env_steps: u64,
-    /// Stop after this many seconds of wall time (0: no limit); the stop
-    /// writes a checkpoint. Range [0, 10^9].
-    pub max_wall_s: f64,
-    /// A checkpoint every this many iterations; every checkpoint is an
-    /// episode boundary (environments, cameras and GRU states restart from
-    /// seeds of (seed, iteration)), so a resumed run continues exactly.
-    /// Range [1, 10^6].
-    pub save_interval: u64,
-    /// Checkpoints kept (0: all). A checkpoint is about 100 MB (weights and
-    /// Adam moments of 8.9 M parameters).
-    pub keep_checkpoints: usize,
+#[serde(default)]
+pub struct DistillRunnerKind {
     /// Action delay in policy steps; none: the teacher's at its checkpoint
     /// (the reference distils with `--delay`, 1 step). Range [0, 1].
     pub action_delay_steps: Option<usize>,
-    /// Episodes averaged in the logged episode statistics. Range [1, 100000].
-    pub episode_window: usize,
-    /// Compute device: `auto`, `cpu`, `cuda` or `cuda:N`.
-    pub device: String,
-    /// Show the progress bar (also off when stderr is not a terminal).
-    pub progress: bool,
     /// Flush denormal floats to zero (FTZ and DAZ on x86-64, as
     /// `torch.set_flush_denormal(True)`), for the whole process from the
     /// start of the run: the student's gradients reach the denormal range
@@ -102,24 +77,23 @@ pub struct DistillRunner {
     pub flush_denormals: bool,
 }
 
-impl Default for DistillRunner {
+impl Default for DistillRunnerKind {
     fn default() -> Self {
         Self {
-            num_envs: 64,
-            num_threads: 2,
-            steps_per_env: 120,
-            max_iterations: 500,
-            max_env_steps: 0,
-            max_wall_s: 0.0,
-            save_interval: 50,
-            keep_checkpoints: 3,
             action_delay_steps: None,
-            episode_window: 200,
-            device: "auto".into(),
-            progress: true,
             flush_denormals: true,
         }
     }
+}
+
+impl RunnerKind for DistillRunnerKind {
+    const DEFAULTS: LoopDefaults = LoopDefaults {
+        num_envs: 64,
+        steps_per_env: 120,
+        max_iterations: 500,
+        keep_checkpoints: 3,
+        episode_window: 200,
+    };
 }
 
 /// The DAgger update.
@@ -225,6 +199,7 @@ impl DistillConfig {
     /// last trained with.
     pub fn action_delay(&self, teacher: &tacl_train::export::LoadedRun) -> usize {
         self.runner
+            .kind
             .action_delay_steps
             .unwrap_or(teacher.config.trained_action_delay(teacher.iteration))
     }
@@ -239,10 +214,16 @@ impl DistillConfig {
     /// where the text came from) and the field. A relative `teacher.run`
     /// is resolved against `base` (the current folder when `None`).
     pub fn from_toml(text: &str, what: &Path, base: Option<&Path>) -> Result<Self> {
-        let mut cfg: Self = toml::from_str(text).map_err(|e| TrainError::Config {
-            file: Some(what.to_path_buf()),
-            field: tacl_train::config::toml_location(text, &e),
-            reason: e.message().to_string(),
+        let mut cfg: Self = toml::from_str(text).map_err(|e| {
+            let (field, reason) = DistillRunner::locate_error(text).unwrap_or_else(|| {
+                let at = tacl_train::config::toml_location(text, &e);
+                (at, e.message().to_string())
+            });
+            TrainError::Config {
+                file: Some(what.to_path_buf()),
+                field,
+                reason,
+            }
         })?;
         if let Some(r) = &mut cfg.teacher.run
             && r.is_relative()
@@ -256,58 +237,10 @@ impl DistillConfig {
     /// Checks every field against its documented range.
     pub fn validate(&self) -> Result<()> {
         let r = &self.runner;
-        check(
-            "runner.num_envs",
-            (1..=65536).contains(&r.num_envs),
-            "[1, 65536]",
-            r.num_envs,
-        )?;
-        check(
-            "runner.num_threads",
-            (1..=tacl_sim::MAX_THREADS).contains(&r.num_threads),
-            "[1, 256]",
-            r.num_threads,
-        )?;
-        check(
-            "runner.steps_per_env",
-            (1..=10000).contains(&r.steps_per_env),
-            "[1, 10000]",
-            r.steps_per_env,
-        )?;
-        check(
-            "runner.max_iterations",
-            (1..=1_000_000_000).contains(&r.max_iterations),
-            "[1, 10^9]",
-            r.max_iterations,
-        )?;
-        check(
-            "runner.max_env_steps",
-            r.max_env_steps <= 1_000_000_000_000_000,
-            "[0, 10^15]",
-            r.max_env_steps,
-        )?;
-        check(
-            "runner.max_wall_s",
-            r.max_wall_s.is_finite() && (0.0..=1e9).contains(&r.max_wall_s),
-            "[0, 10^9]",
-            r.max_wall_s,
-        )?;
-        check(
-            "runner.save_interval",
-            (1..=1_000_000).contains(&r.save_interval),
-            "[1, 10^6]",
-            r.save_interval,
-        )?;
-        if let Some(d) = r.action_delay_steps {
+        r.check()?;
+        if let Some(d) = r.kind.action_delay_steps {
             check("runner.action_delay_steps", d <= 1, "[0, 1]", d)?;
         }
-        check(
-            "runner.episode_window",
-            (1..=100_000).contains(&r.episode_window),
-            "[1, 100000]",
-            r.episode_window,
-        )?;
-        tacl_train::config::device(&r.device)?;
         let l = &self.learn;
         check(
             "learn.learning_rate",

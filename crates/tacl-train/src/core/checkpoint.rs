@@ -52,6 +52,8 @@ impl RunnerState {
 #[derive(Clone, Debug)]
 pub struct Checkpoints {
     dir: PathBuf,
+    /// The test fault of [`crate::faults::Faults::abort_during_prune`].
+    abort_during_prune: bool,
 }
 
 /// Name of the folder of the checkpoint after `iteration` iterations.
@@ -70,7 +72,16 @@ impl Checkpoints {
     /// The checkpoints of the run in `run_dir`.
     pub fn new(run_dir: &Path) -> Self {
         Self {
-            dir: run_dir.join("checkpoints"),
+            dir: run_dir.join(crate::core::folder::RunLayout::CHECKPOINTS),
+            abort_during_prune: false,
+        }
+    }
+
+    /// The same, injecting `faults`' pruning fault (a run's writer).
+    pub fn with_faults(self, faults: &crate::faults::Faults) -> Self {
+        Self {
+            abort_during_prune: faults.abort_during_prune,
+            ..self
         }
     }
 
@@ -90,7 +101,9 @@ impl Checkpoints {
                 let name = e.file_name().into_string().ok()?;
                 let it = name.strip_prefix("ckpt_")?.parse().ok()?;
                 let p = e.path();
-                p.join("state.json").is_file().then_some((it, p))
+                p.join(crate::core::folder::RunLayout::STATE)
+                    .is_file()
+                    .then_some((it, p))
             })
             .collect();
         v.sort();
@@ -147,7 +160,7 @@ impl Checkpoints {
         }
         fs::create_dir_all(&staging).map_err(|e| TrainError::io(&staging, e))?;
         fill(&staging)?;
-        let state_path = staging.join("state.json");
+        let state_path = staging.join(crate::core::folder::RunLayout::STATE);
         let json = serde_json::to_vec_pretty(state).map_err(|e| TrainError::io(&state_path, e))?;
         fs::write(&state_path, json).map_err(|e| TrainError::io(&state_path, e))?;
         for e in fs::read_dir(&staging).map_err(|e| TrainError::io(&staging, e))? {
@@ -186,7 +199,10 @@ impl Checkpoints {
             let p = e.path();
             if name.starts_with(".deleting-") {
                 let _ = fs::remove_dir_all(&p);
-            } else if name.starts_with("ckpt_") && p.is_dir() && !p.join("state.json").is_file() {
+            } else if name.starts_with("ckpt_")
+                && p.is_dir()
+                && !p.join(crate::core::folder::RunLayout::STATE).is_file()
+            {
                 self.remove(&p, &name);
             }
         }
@@ -206,7 +222,7 @@ impl Checkpoints {
         let doomed = self.dir.join(format!(".deleting-{name}"));
         if fs::rename(p, &doomed).is_ok() {
             sync_dir(&self.dir);
-            if deletion_abort_requested() {
+            if self.abort_during_prune {
                 // Test hook: die like a killed process, between the rename
                 // and the removal.
                 std::process::abort();
@@ -253,7 +269,7 @@ impl Checkpoints {
 
     /// Reads the counters of the checkpoint in `dir`.
     pub fn read_state(dir: &Path) -> Result<RunnerState> {
-        let p = dir.join("state.json");
+        let p = dir.join(crate::core::folder::RunLayout::STATE);
         let text = fs::read_to_string(&p).map_err(|e| TrainError::Checkpoint {
             path: p.clone(),
             reason: e.to_string(),
@@ -271,9 +287,4 @@ pub fn describe(bad: &[(PathBuf, String)]) -> String {
         .map(|(p, r)| format!("{}: {r}", p.display()))
         .collect::<Vec<_>>()
         .join("; ")
-}
-
-/// The test hook `TACL_ABORT_DURING_PRUNE=1`.
-fn deletion_abort_requested() -> bool {
-    std::env::var_os("TACL_ABORT_DURING_PRUNE").is_some_and(|v| v == "1")
 }
