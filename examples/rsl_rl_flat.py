@@ -3,6 +3,10 @@
     .venv/bin/pip install ./python rsl-rl-lib==5.5.1
     .venv/bin/python examples/rsl_rl_flat.py --iterations 250 --out out/rsl-rl-flat
 
+`--seed S` seeds the environment (the configuration's `seed`) and torch;
+`tacl bench learn --reference rsl_rl=DIR` reads DIR/seed-<S>/curve.jsonl of
+runs made with `--out DIR/seed-<S>`.
+
 The environment is `configs/go2-flat-cpu-noest.toml`'s (256 Go2s, RandST
 trajectories on flat ground, 24 steps per environment an iteration: tacl's
 own flat-ground run B of docs/learning.md), the learner rsl_rl's PPO with
@@ -18,6 +22,7 @@ import argparse
 import json
 import pathlib
 import time
+import tomllib
 
 import torch
 
@@ -66,11 +71,14 @@ def main() -> None:
     p.add_argument("--iterations", type=int, default=250)
     p.add_argument("--out", type=pathlib.Path, default=ROOT / "out/rsl-rl-flat")
     p.add_argument("--threads", type=int, default=2)
+    p.add_argument("--seed", type=int, default=1)
     args = p.parse_args()
     torch.set_num_threads(args.threads)
-    torch.manual_seed(1)
+    torch.manual_seed(args.seed)
     args.out.mkdir(parents=True, exist_ok=True)
-    env = RslRlEnv(args.config, run_dir=args.out / "tasks", steps_per_iteration=24)
+    cfg = tomllib.loads(args.config.read_text())
+    cfg["seed"] = args.seed
+    env = RslRlEnv(cfg, run_dir=args.out / "tasks", steps_per_iteration=24)
     runner = OnPolicyRunner(env, train_cfg(24), log_dir=str(args.out / "tb"), device="cpu")
     t0 = time.time()
     with open(args.out / "curve.jsonl", "w") as f:

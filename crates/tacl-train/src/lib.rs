@@ -14,6 +14,8 @@
 //! * [`policy`]: the observation layout and the learner of a run;
 //! * [`export`]: a checkpoint's learner and its ONNX export.
 //! * [`bench`]: `tacl bench train`, the loop timed by phase;
+//! * [`bench_learn`]: `tacl bench learn`, steps to each completion
+//!   milestone on several seeds;
 //! * [`environment`]: the environments and task source without the learner
 //!   (the Python package, `tacl rollout`).
 //!
@@ -23,6 +25,7 @@
 #![warn(missing_docs)]
 
 pub mod bench;
+pub mod bench_learn;
 pub mod config;
 pub mod core;
 pub mod curriculum;

@@ -10,6 +10,7 @@ use tacl_terrain::{HeightMap, TerrainLayers, TraversabilityConfig};
 mod curriculum;
 mod depth;
 mod distill;
+mod learn;
 mod ppo;
 mod sim;
 mod train;
@@ -44,6 +45,11 @@ enum BenchKind {
     /// environment steps per second with cameras, encoder, teacher labels
     /// and the update.
     Distill(distill::DistillArgs),
+    /// Learning per sample: one configuration trained on several seeds to
+    /// equal environment steps; the steps to 20 / 40 / 60 % waypoint
+    /// completion per seed and their median, beside reference learners'
+    /// curves (rsl_rl's, from examples/rsl_rl_flat.py).
+    Learn(learn::LearnArgs),
 }
 
 /// Runs `tacl bench`.
@@ -55,6 +61,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         BenchKind::Train(a) => train::run(a),
         BenchKind::Depth(a) => depth::run(a),
         BenchKind::Distill(a) => distill::run(a),
+        BenchKind::Learn(a) => learn::run(a),
     }
 }
 
