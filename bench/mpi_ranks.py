@@ -11,21 +11,17 @@ the host's speed drifts; the medians of the rounds are printed.
 import argparse
 import json
 import os
-import re
 import statistics
 import subprocess
 import sys
 import tempfile
 
 
-def run(tacl, cfg_text, ranks, iterations, warmup):
+def run(tacl, config, threads, ranks, iterations, warmup):
     with tempfile.TemporaryDirectory() as d:
-        cfg = os.path.join(d, "run.toml")
-        with open(cfg, "w") as f:
-            f.write(cfg_text)
         out = os.path.join(d, "run")
-        cmd = [tacl, "train", "--config", cfg, "--out", out,
-               "--max-iterations", str(iterations)]
+        cmd = [tacl, "train", "--config", config, "--out", out, "--threads", str(threads),
+               "--max-iterations", str(iterations), "--max-wall-s", "0"]
         if ranks > 1:
             cmd = ["mpirun", "--allow-run-as-root", "--oversubscribe", "--bind-to", "none",
                    "-np", str(ranks)] + cmd
@@ -49,22 +45,15 @@ def main():
     p.add_argument("--warmup", type=int, default=2)
     p.add_argument("--rounds", type=int, default=3)
     a = p.parse_args()
-    base = open(a.config).read()
-    base = re.sub(r"(?m)^max_wall_s\s*=.*$", "max_wall_s = 0.0", base)
-    base = re.sub(r"(?m)^progress\s*=.*$", "", base)
-
-    def with_threads(t):
-        return re.sub(r"(?m)^num_threads\s*=.*$", f"num_threads = {t}", base)
-
     sides = {
-        f"1 rank x {a.threads} threads": (1, with_threads(a.threads)),
-        f"{a.ranks} ranks x {a.threads // a.ranks} threads": (a.ranks, with_threads(max(1, a.threads // a.ranks))),
+        f"1 rank x {a.threads} threads": (1, a.threads),
+        f"{a.ranks} ranks x {a.threads // a.ranks} threads": (a.ranks, max(1, a.threads // a.ranks)),
     }
     res = {k: [] for k in sides}
     for r in range(a.rounds):
         order = list(sides.items()) if r % 2 == 0 else list(reversed(sides.items()))
-        for name, (ranks, text) in order:
-            sps, ar, learn = run(a.tacl, text, ranks, a.iterations, a.warmup)
+        for name, (ranks, threads) in order:
+            sps, ar, learn = run(a.tacl, a.config, threads, ranks, a.iterations, a.warmup)
             res[name].append((sps, ar, learn))
             print(f"round {r + 1}: {name}: {sps:.0f} env steps/s, learn {learn:.3f} s/it"
                   + (f", all-reduce {ar * 1000:.1f} ms/it" if ar is not None else ""), flush=True)

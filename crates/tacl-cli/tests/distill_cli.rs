@@ -199,6 +199,19 @@ fn a_student_distils_evaluates_beside_its_teacher_renders_and_exports() {
         "guessed",
     ]));
     assert!(e.contains("guessed") && e.contains("commanded"), "{e}");
+    // A student has no training policy to sample.
+    let e = refused(&tacl(&[
+        "eval",
+        "--run",
+        &p("student"),
+        "--protocol",
+        "random-feasible",
+        "--stochastic",
+    ]));
+    assert!(
+        e.contains("--stochastic") && e.contains("distillation"),
+        "{e}"
+    );
     // A distillation is no teacher, and says so.
     let e = refused(&tacl(&[
         "distill",

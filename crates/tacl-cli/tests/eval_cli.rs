@@ -120,6 +120,14 @@ fn eval_runs_protocols_and_refuses_bad_input() {
     let b: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
     assert_eq!(a["success"], b["success"]);
     assert_eq!(a["mean_completion"], b["mean_completion"]);
+    // The training policy instead of the deployed actor, named as such.
+    let mut sampled = args.to_vec();
+    sampled.push("--stochastic");
+    let o = tacl(&sampled);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("training policy"), "{}", text(&o));
+    let s: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    assert_eq!(s["stochastic"], true);
 
     // Thread counts out of [1, 256], and a protocol file's TOML error with
     // its line and column.

@@ -181,6 +181,21 @@ pub struct TaclState {
     pub next_id: u64,
 }
 
+/// One rank's draws of the TACL loop between two steps (what a restart
+/// would reset): saved with every checkpoint, so that a run goes on without
+/// restarting its environments.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TaclDraws {
+    /// The random stream.
+    pub rng: tacl_tasks::rng_state::RngState,
+    /// The seed of the last reseed.
+    pub seed: u64,
+    /// Id of the next trajectory handed out.
+    pub next_id: u64,
+    /// The trajectories handed out and not yet ended, by id.
+    pub live: Vec<(u64, Trajectory)>,
+}
+
 impl TaclState {
     /// Writes [`STATE_FILE`] into a checkpoint's `tasks/` folder.
     pub fn write(&self, dir: &Path) -> Result<()> {

@@ -44,6 +44,12 @@ impl TrainingTasks for Frozen {
     fn load(&mut self, dir: &Path) -> Result<()> {
         self.0.load(dir)
     }
+    fn draws(&self) -> Result<serde_json::Value> {
+        self.0.draws()
+    }
+    fn set_draws(&mut self, draws: serde_json::Value) -> Result<()> {
+        self.0.set_draws(draws)
+    }
 }
 
 /// The file HCL-E keeps its per-environment levels in.

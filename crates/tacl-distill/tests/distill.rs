@@ -159,6 +159,7 @@ fn a_resumed_distillation_equals_the_uninterrupted_one_and_evaluates() {
         seed: 2,
         progress: false,
         action_delay_steps: None,
+        stochastic: false,
     };
     let r = evaluate(&a, None, Protocol::RandomFeasible, &opts, None).unwrap();
     assert_eq!(r.success.trials, 6);

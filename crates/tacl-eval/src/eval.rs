@@ -41,6 +41,11 @@ pub struct EvalOptions {
     /// the one the checkpoint last trained with
     /// (`runner.action_delay_from_iteration`).
     pub action_delay_steps: Option<usize>,
+    /// Act with the training policy instead of the deployed actor: actions
+    /// sampled around the same mean with the learned std, as the rollout
+    /// samples them (libtorch's generator seeded from `seed`), what
+    /// collected the training data. Training runs only.
+    pub stochastic: bool,
 }
 
 impl Default for EvalOptions {
@@ -52,6 +57,7 @@ impl Default for EvalOptions {
             seed: 1,
             progress: true,
             action_delay_steps: None,
+            stochastic: false,
         }
     }
 }
@@ -72,6 +78,10 @@ pub struct EvalReport {
     /// the delay they ran with.
     #[serde(default)]
     pub action_delay_steps: usize,
+    /// Whether the trials ran the training policy (sampled actions,
+    /// [`EvalOptions::stochastic`]) rather than the deployed actor.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub stochastic: bool,
     /// The run's method.
     pub method: Method,
     /// Success over every trial.
@@ -287,7 +297,13 @@ pub fn evaluate(
         curriculum_of: Some(run_dir),
         trained_action_delay: run.config.trained_action_delay(run.iteration),
     };
-    evaluate_policy(&run, &mut TeacherPolicy(&run.ppo), &subject, protocol, opts)
+    match opts.stochastic {
+        true => {
+            let mut p = crate::rollout::TrainingPolicy::new(&run.ppo, opts.seed);
+            evaluate_policy(&run, &mut p, &subject, protocol, opts)
+        }
+        false => evaluate_policy(&run, &mut TeacherPolicy(&run.ppo), &subject, protocol, opts),
+    }
 }
 
 /// What an evaluation is of, for its report.
@@ -382,6 +398,7 @@ pub fn evaluate_policy(
         iteration: subject.iteration,
         env_steps: subject.env_steps,
         action_delay_steps,
+        stochastic: opts.stochastic,
         method,
         success: Rate::of(outcomes.iter().map(|o| o.success)),
         mean_completion: mean_completion(outcomes.iter()),

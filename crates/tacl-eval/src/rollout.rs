@@ -68,6 +68,35 @@ impl TrialPolicy for TeacherPolicy<'_> {
     }
 }
 
+/// The policy that collects a training rollout: actions sampled around the
+/// mean with the learned std, from libtorch's generator seeded at the start.
+pub struct TrainingPolicy<'a> {
+    ppo: &'a Ppo,
+    seed: u64,
+}
+
+impl<'a> TrainingPolicy<'a> {
+    /// `ppo`'s training policy, its draws seeded from `seed`.
+    pub fn new(ppo: &'a Ppo, seed: u64) -> Self {
+        Self { ppo, seed }
+    }
+}
+
+impl TrialPolicy for TrainingPolicy<'_> {
+    fn start(&mut self, _env: &VecEnv) -> Result<()> {
+        tacl_learn::tch::manual_seed((self.seed & i64::MAX as u64) as i64);
+        Ok(())
+    }
+
+    fn act(&mut self, env: &VecEnv) -> Result<Vec<f32>> {
+        Ok(self.ppo.act(env.observations(), false).actions)
+    }
+
+    fn stepped(&mut self, _env: &VecEnv) -> Result<()> {
+        Ok(())
+    }
+}
+
 /// Hands out the trials in order, task id = trial index, then fillers.
 struct TrialQueue<'a> {
     trials: &'a [Trial],

@@ -77,6 +77,7 @@ fn outcome_within(dir: &Path, episode_length_s: Option<f64>) -> serde_json::Valu
         seed: 1,
         progress: false,
         action_delay_steps: None,
+        stochastic: false,
     };
     let r = evaluate(dir, None, Protocol::RandomFeasible, &opts).unwrap();
     let mut v = serde_json::to_value(&r).unwrap();
@@ -130,6 +131,40 @@ fn a_run_with_its_own_robot_trains_resumes_and_evaluates_with_it() {
     // Evaluation uses the run's robot: it runs with the run's copy, and a
     // copy that no longer compiles is named.
     assert_eq!(outcome(&full)["success"]["trials"], 8);
+    // The training policy (sampled actions) repeats with its seed, is named
+    // in the report, and acts otherwise than the deployed actor (over 20 s
+    // trials, where the outcomes can differ).
+    let stochastic = |seed: u64| {
+        let opts = EvalOptions {
+            protocol: ProtocolConfig {
+                random_trials: 8,
+                episode_length_s: Some(20.0),
+                ..Default::default()
+            },
+            num_envs: 8,
+            num_threads: 1,
+            seed,
+            progress: false,
+            action_delay_steps: None,
+            stochastic: true,
+        };
+        let r = evaluate(&full, None, Protocol::RandomFeasible, &opts).unwrap();
+        let mut v = serde_json::to_value(&r).unwrap();
+        let o = v.as_object_mut().unwrap();
+        o.retain(|k, _| !k.contains("wall") && !k.contains("seconds") && k != "run");
+        v
+    };
+    let sampled = stochastic(1);
+    assert_eq!(sampled["stochastic"], true);
+    assert!(outcome(&full).get("stochastic").is_none());
+    assert_eq!(sampled, stochastic(1), "the same seed, the same trials");
+    let mut without_flag = sampled.clone();
+    without_flag.as_object_mut().unwrap().remove("stochastic");
+    assert_ne!(
+        without_flag,
+        outcome_within(&full, Some(20.0)),
+        "sampled actions changed nothing"
+    );
     // The protocol's time limit replaces the run's episode length (0.4 s):
     // the same limit, the same outcome; 20 s, the segments run to their own
     // limits instead of the episode's end.
@@ -205,6 +240,7 @@ fn evaluation_takes_the_action_delay_each_checkpoint_trained_with() {
         seed: 1,
         progress: false,
         action_delay_steps: d,
+        stochastic: false,
     };
     let at = |it: u64, d: Option<usize>| {
         let r = evaluate(&run, Some(it), Protocol::RandomFeasible, &opts(d)).unwrap();

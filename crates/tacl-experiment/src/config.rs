@@ -29,20 +29,17 @@ pub struct ExperimentConfig {
     pub env_steps: u64,
     /// Checkpoints at multiples of this many iterations are evaluated (also
     /// the runs' `runner.save_interval`, so a run killed between two of them
-    /// redoes up to this many iterations). Not saved more often: the runner
-    /// restarts every environment at each checkpoint, which is what makes a
-    /// resumed run equal an uninterrupted one, and restarts every few
-    /// iterations would cut most episodes short (a tiny experiment saving
-    /// every iteration made no curriculum update at all). Range [1, 10^6].
+    /// redoes up to this many iterations; see `checkpoint_every_iterations`).
+    /// Range [1, 10^6].
     pub eval_every_iterations: u64,
     /// Save more often than evaluate: the runs' `runner.save_interval` when
     /// set (`eval_every_iterations` otherwise), so that a long study
     /// evaluated every few thousand iterations loses at most this many when
     /// its machine goes; only the multiples of `eval_every_iterations` (and
     /// the last checkpoint) are evaluated. Range [1, 10^6], a divisor of
-    /// `eval_every_iterations`. Every checkpoint restarts the environments
-    /// (see above), so this is a training setting: the same value resumes
-    /// the same run.
+    /// `eval_every_iterations`. A checkpoint keeps the environments' state
+    /// and changes nothing in training (runs begun before checkpoints kept
+    /// it restart their environments at each one).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub checkpoint_every_iterations: Option<u64>,
     /// Protocols run on every evaluated checkpoint.
@@ -193,6 +190,21 @@ impl ExperimentConfig {
     /// Parses an experiment from TOML text; relative paths are taken from
     /// `base_dir`.
     pub fn parse(text: &str, base_dir: &Path) -> Result<Self> {
+        let cfg = Self::parse_unchecked(text, base_dir)?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// Parses an experiment as [`Self::parse`] does, with every run's
+    /// initial policy replaced by `policy` before the check.
+    pub fn parse_with_init_policy(text: &str, base_dir: &Path, policy: &Path) -> Result<Self> {
+        let mut cfg = Self::parse_unchecked(text, base_dir)?;
+        tacl_train::paths::set_table_init_policy(&mut cfg.train, policy);
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    fn parse_unchecked(text: &str, base_dir: &Path) -> Result<Self> {
         let mut cfg: Self = toml::from_str(text).map_err(|e| {
             ExperimentError::config(&tacl_train::config::toml_location(text, &e), e.message())
         })?;
@@ -206,7 +218,6 @@ impl ExperimentConfig {
         for v in &mut cfg.variants {
             resolve_paths(&mut v.train, base_dir);
         }
-        cfg.validate()?;
         Ok(cfg)
     }
 

@@ -273,6 +273,7 @@ fn evaluate_run(
             seed: cfg.eval_seed,
             progress: opts.progress,
             action_delay_steps: None,
+            stochastic: false,
         };
         let rep = evaluate(&dir, Some(it), p, &eval)?;
         eprintln!(

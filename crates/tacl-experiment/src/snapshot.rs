@@ -73,9 +73,14 @@ pub fn snapshot(cfg: &ExperimentConfig, out: &Path, dst: &Path) -> Result<Vec<Sn
                 let to = run_dst.join(RunLayout::CHECKPOINTS).join(name);
                 copy(dir, &to)?;
                 if !newest {
-                    // Only the newest is a resume point; the others wait
-                    // for their evaluation, which reads the weights.
+                    // Only the newest is a resume point (optimiser and
+                    // environment state); the others wait for their
+                    // evaluation, which reads the weights.
                     remove_file(&to.join(RunLayout::OPTIMIZER))?;
+                    let env = to.join(RunLayout::ENV_STATE);
+                    if env.is_dir() {
+                        std::fs::remove_dir_all(&env).map_err(|e| ExperimentError::io(&env, e))?;
+                    }
                 }
                 its.push(*it);
             }

@@ -36,12 +36,15 @@ fn font() -> ab_glyph::FontRef<'static> {
 }
 
 /// One line of a chart.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default)]
 pub struct Series {
     /// Legend label.
     pub label: String,
     /// Points (x, y).
     pub points: Vec<(f64, f64)>,
+    /// An interval around the line, drawn as a translucent band in its
+    /// colour: (x, low, high), in x order (empty: none).
+    pub band: Vec<(f64, f64, f64)>,
 }
 
 /// A line chart.
@@ -88,9 +91,17 @@ pub fn line_chart(
         let backend = BitMapBackend::new(&tmp, (width, height));
         let root = text::Bearings::new(backend, font).into_drawing_area();
         root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
-        let pts = chart.series.iter().flat_map(|s| s.points.iter());
+        let bands = chart
+            .series
+            .iter()
+            .flat_map(|s| s.band.iter().flat_map(|&(x, lo, hi)| [(x, lo), (x, hi)]));
+        let pts = chart
+            .series
+            .iter()
+            .flat_map(|s| s.points.iter().copied())
+            .chain(bands);
         let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
-        for &(x, y) in pts {
+        for (x, y) in pts {
             if x.is_finite() && y.is_finite() {
                 x0 = x0.min(x);
                 x1 = x1.max(x);
@@ -129,6 +140,24 @@ pub fn line_chart(
         }
         for (i, s) in chart.series.iter().enumerate() {
             let colour = COLOURS[i % COLOURS.len()];
+            let band: Vec<&(f64, f64, f64)> = s
+                .band
+                .iter()
+                .filter(|b| b.0.is_finite() && b.1.is_finite() && b.2.is_finite())
+                .collect();
+            if band.len() > 1 {
+                // The upper edge left to right, then the lower edge back.
+                let outline: Vec<(f64, f64)> = band
+                    .iter()
+                    .map(|b| (b.0, b.2))
+                    .chain(band.iter().rev().map(|b| (b.0, b.1)))
+                    .collect();
+                c.draw_series(std::iter::once(Polygon::new(
+                    outline,
+                    colour.mix(0.18).filled(),
+                )))
+                .map_err(|e| err(e.to_string()))?;
+            }
             let pts: Vec<(f64, f64)> = s
                 .points
                 .iter()
@@ -152,4 +181,52 @@ pub fn line_chart(
         root.present().map_err(|e| err(e.to_string()))?;
     }
     std::fs::rename(&tmp, path).map_err(|e| err(e.to_string()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Pixels of `png` that are neither white nor grey (the series' ink),
+    /// in the rows and columns of the plot area's middle third.
+    fn tinted_pixels(png: &Path) -> usize {
+        let img = image::open(png).unwrap().to_rgb8();
+        let (w, h) = img.dimensions();
+        let mut n = 0;
+        for y in h / 3..2 * h / 3 {
+            for x in w / 3..2 * w / 3 {
+                let [r, g, b] = img.get_pixel(x, y).0;
+                n += usize::from(r.max(g).max(b) - r.min(g).min(b) > 20);
+            }
+        }
+        n
+    }
+
+    #[test]
+    fn a_band_is_drawn_around_its_line() {
+        let dir = tempfile::tempdir().unwrap();
+        let line = Series {
+            label: "rate".into(),
+            points: vec![(0.0, 0.5), (1.0, 0.5)],
+            ..Default::default()
+        };
+        let chart = |s: Series| LineChart {
+            title: "t".into(),
+            x_label: "x".into(),
+            y_label: "y".into(),
+            y_range: Some((0.0, 1.0)),
+            h_lines: vec![],
+            series: vec![s],
+        };
+        let (bare, banded) = (dir.path().join("bare.png"), dir.path().join("band.png"));
+        line_chart(&chart(line.clone()), &bare, 300, 200).unwrap();
+        let with_band = Series {
+            band: vec![(0.0, 0.2, 0.8), (1.0, 0.2, 0.8)],
+            ..line
+        };
+        line_chart(&chart(with_band), &banded, 300, 200).unwrap();
+        // The line alone inks a thin stripe; the band fills the middle.
+        let (a, b) = (tinted_pixels(&bare), tinted_pixels(&banded));
+        assert!(b > 10 * a.max(1), "band {b} pixels against line {a}");
+    }
 }

@@ -94,6 +94,7 @@ impl Replay {
                     seed,
                     progress: false,
                     action_delay_steps: None,
+                    stochastic: false,
                 };
                 let (map, trials) = tacl_eval::eval::build_trials(protocol, &run, &terrain, &opts)?;
                 (map, trials, format!("{protocol} trial"))

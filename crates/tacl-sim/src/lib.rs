@@ -34,7 +34,9 @@ pub const MAX_THREADS: usize = 256;
 pub const MAX_ENVS: usize = 65_536;
 
 pub use config::EnvConfig;
-pub use env::{EpisodeInfo, SegmentEnd, SegmentOutcome, VecEnv, obs, waypoint_completion};
+pub use env::{
+    EnvSnapshot, EpisodeInfo, OneEnv, SegmentEnd, SegmentOutcome, VecEnv, obs, waypoint_completion,
+};
 pub use error::{Result, SimError};
 pub use robot::RobotSpec;
 pub use task::{FixedTasks, TaskSource, Trajectory};

@@ -73,6 +73,13 @@ pub fn evaluate(
     yaw: Option<YawSource>,
 ) -> tacl_eval::Result<EvalReport> {
     check_options(opts)?;
+    if opts.stochastic {
+        return Err(tacl_eval::EvalError::config(
+            "--stochastic",
+            "a distillation's student acts deterministically; the training policy is a \
+             training run's",
+        ));
+    }
     // Before libtorch's workers start: they inherit it.
     let cfg = DistillConfig::load(&RunLayout::new(run_dir).config(RunKind::Distillation))?;
     let _denormals = tacl_learn::denormal::flush_denormals(cfg.runner.kind.flush_denormals);

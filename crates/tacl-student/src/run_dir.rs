@@ -93,7 +93,7 @@ impl RunFile for DistillConfig {
 }
 
 /// Copies the teacher's `config.toml`, robot file and checkpoint (without
-/// its optimiser state) into `dst`, a run folder of its own.
+/// its optimiser and environment state) into `dst`, a run folder of its own.
 fn copy_teacher(src: &Path, loaded: &LoadedRun, dst: &Path) -> Result<()> {
     let ckpt = RunLayout::new(dst)
         .checkpoints()
@@ -101,7 +101,11 @@ fn copy_teacher(src: &Path, loaded: &LoadedRun, dst: &Path) -> Result<()> {
     fs::create_dir_all(&ckpt).map_err(|e| TrainError::io(&ckpt, e))?;
     // Rewritten, not copied: its paths are relative to its folder.
     tacl_train::run_dir::copy_config(src, dst)?;
-    copy_tree(&loaded.checkpoint, &ckpt, &[RunLayout::OPTIMIZER])
+    copy_tree(
+        &loaded.checkpoint,
+        &ckpt,
+        &[RunLayout::OPTIMIZER, RunLayout::ENV_STATE],
+    )
 }
 
 fn copy_tree(src: &Path, dst: &Path, skip: &[&str]) -> Result<()> {

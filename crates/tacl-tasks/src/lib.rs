@@ -11,6 +11,7 @@
 
 pub mod feasibility;
 pub mod io;
+pub mod rng_state;
 pub mod sampler;
 
 use serde::{Deserialize, Serialize};

@@ -136,10 +136,9 @@ impl TrainingTasks for TaclTasks {
                 .record_segment(s.trajectory_id, s.segment as usize, s.success);
         }
         for e in episodes {
-            self.tacl.record_episode(
-                e.trajectory_id,
-                e.goals_reached as f32 / e.num_goals.max(1) as f32,
-            );
+            // f64 then f32 rounds as f32 division would (53 >= 2 x 24 + 2 bits).
+            self.tacl
+                .record_episode(e.trajectory_id, e.waypoint_completion() as f32);
         }
     }
 
@@ -192,6 +191,15 @@ impl TrainingTasks for TaclTasks {
 
     fn load(&mut self, dir: &Path) -> Result<()> {
         self.tacl.load(dir).map_err(checkpoint_error)
+    }
+
+    fn draws(&self) -> Result<serde_json::Value> {
+        crate::tasks::to_draws(&self.tacl.draws())
+    }
+
+    fn set_draws(&mut self, draws: serde_json::Value) -> Result<()> {
+        self.tacl.set_draws(crate::tasks::from_draws(draws)?);
+        Ok(())
     }
 }
 
@@ -376,6 +384,15 @@ impl TrainingTasks for HclTasks {
         }
         self.levels = levels[self.offset..self.offset + n].to_vec();
         self.started = true;
+        Ok(())
+    }
+
+    fn draws(&self) -> Result<serde_json::Value> {
+        crate::tasks::to_draws(&tacl_tasks::rng_state::RngState::of(&self.rng))
+    }
+
+    fn set_draws(&mut self, draws: serde_json::Value) -> Result<()> {
+        self.rng = crate::tasks::from_draws::<tacl_tasks::rng_state::RngState>(draws)?.rng();
         Ok(())
     }
 }

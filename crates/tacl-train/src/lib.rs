@@ -30,6 +30,7 @@ pub mod config;
 pub mod core;
 pub mod curriculum;
 pub mod dist;
+pub mod env_state;
 pub mod environment;
 pub mod error;
 pub mod export;

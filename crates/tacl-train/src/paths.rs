@@ -66,3 +66,18 @@ pub fn map_table_paths(train: &mut toml::Table, f: impl Fn(&Path) -> PathBuf) {
         }
     }
 }
+
+/// Sets `runner.init_policy` of a raw training table to `policy` (what
+/// `tacl demo` does to its embedded experiment, whose initial policy it
+/// writes beside the report).
+pub fn set_table_init_policy(train: &mut toml::Table, policy: &Path) {
+    let runner = train
+        .entry("runner")
+        .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+    if let toml::Value::Table(t) = runner {
+        t.insert(
+            "init_policy".into(),
+            toml::Value::String(policy.display().to_string()),
+        );
+    }
+}

@@ -20,6 +20,7 @@ use crate::core::checkpoint::RunnerState;
 use crate::core::folder::{self, RunLayout, StartGuard};
 use crate::core::runner::{Algorithm, Done, RunEnd, RunLoop, RunOptions, resume};
 use crate::dist::{self, rank_seed};
+use crate::env_state::RankEnvState;
 use crate::environment::Environment;
 use crate::error::{Result, TrainError};
 use crate::faults::Faults;
@@ -105,7 +106,15 @@ struct PpoRun<'a> {
     sums: [f64; 3],
     stats: Option<(UpdateStats, Option<f64>)>,
     curriculum: Option<tacl_curriculum::tacl::UpdateLog>,
-    ranks: usize,
+    comm: Arc<dyn Comm>,
+    /// Whether checkpoints keep the environments' state (every run begun
+    /// since they can; a run resumed from an older checkpoint goes on
+    /// restarting its environments at every save interval, as it began).
+    keeps_env_state: bool,
+    /// Every rank's encoded environment state, on rank 0 before a save.
+    env_states: Vec<Vec<u8>>,
+    /// Whether the environments came back from a checkpoint (no restart).
+    restored: bool,
 }
 
 impl<'a> PpoRun<'a> {
@@ -117,7 +126,7 @@ impl<'a> PpoRun<'a> {
         comm: Arc<dyn Comm>,
         make_tasks: &mut TaskFactory,
     ) -> Result<Self> {
-        let (rank, comm_size) = (comm.rank(), comm.size());
+        let rank = comm.rank();
         let n_envs = dist::envs_of_rank(cfg, &*comm)?;
         let dev = crate::config::device(&cfg.runner.device)?;
         tch::set_num_threads(cfg.runner.num_threads as i32);
@@ -136,7 +145,7 @@ impl<'a> PpoRun<'a> {
             num_envs: n_envs,
         };
         let mut tasks = make_tasks(cfg, &terrain, &ctx)?;
-        tasks.set_comm(comm);
+        tasks.set_comm(comm.clone());
         let n_obs = obs_layout().num_obs();
         Ok(Self {
             cfg,
@@ -149,7 +158,10 @@ impl<'a> PpoRun<'a> {
             sums: [0.0; 3],
             stats: None,
             curriculum: None,
-            ranks: comm_size,
+            comm,
+            keeps_env_state: true,
+            env_states: Vec::new(),
+            restored: false,
         })
     }
 
@@ -193,6 +205,13 @@ impl<'a> PpoRun<'a> {
 
 impl Algorithm for PpoRun<'_> {
     type Record = MetricsRecord;
+
+    fn restarts_before(&self, it: u64, first: bool, save_interval: u64) -> bool {
+        match self.keeps_env_state {
+            true => first && !self.restored,
+            false => first || it.is_multiple_of(save_interval),
+        }
+    }
 
     fn restart(&mut self, it: u64) -> Result<()> {
         let (tasks_seed, env_seed) = (self.seed(seeds::TASKS, it), self.seed(seeds::ENV, it));
@@ -278,7 +297,7 @@ impl Algorithm for PpoRun<'_> {
                 collect_s: d.phases.collect_s,
                 learn_s: d.phases.learn_s,
                 curriculum_s: d.phases.curriculum_s,
-                allreduce_s: (self.ranks > 1).then_some(stats.allreduce_s),
+                allreduce_s: (self.comm.size() > 1).then_some(stats.allreduce_s),
             },
         );
         record.tasks = self
@@ -313,7 +332,12 @@ impl Algorithm for PpoRun<'_> {
     }
 
     fn before_checkpoint(&mut self) -> Result<()> {
-        self.env.tasks.before_checkpoint()
+        self.env.tasks.before_checkpoint()?;
+        if self.keeps_env_state {
+            let mine = RankEnvState::of(&self.env, self.rank)?.encode()?;
+            self.env_states = self.comm.gather(0, &mine);
+        }
+        Ok(())
     }
 
     fn save(&self, dir: &Path) -> Result<()> {
@@ -325,12 +349,35 @@ impl Algorithm for PpoRun<'_> {
         self.ppo.save_optimizer(&dir.join(RunLayout::OPTIMIZER))?;
         let tdir = dir.join(RunLayout::TASKS);
         std::fs::create_dir_all(&tdir).map_err(|e| TrainError::io(&tdir, e))?;
-        self.env.tasks.save(&tdir)
+        self.env.tasks.save(&tdir)?;
+        match self.keeps_env_state {
+            true => RankEnvState::write_all(dir, &self.env_states),
+            false => Ok(()),
+        }
     }
 
     fn load(&mut self, dir: &Path) -> Result<()> {
         self.ppo.load_weights(&dir.join(RunLayout::POLICY))?;
         self.ppo.load_optimizer(&dir.join(RunLayout::OPTIMIZER))?;
-        self.env.tasks.load(&dir.join(RunLayout::TASKS))
+        self.env.tasks.load(&dir.join(RunLayout::TASKS))?;
+        // A checkpoint of a run that restarts its environments has none.
+        self.keeps_env_state = dir.join(RunLayout::ENV_STATE).is_dir();
+        self.restored = false;
+        if !self.keeps_env_state {
+            return Ok(());
+        }
+        let ranks = RankEnvState::ranks_in(dir)?;
+        if ranks == self.comm.size() {
+            RankEnvState::read(dir, self.rank)?.restore(&mut self.env)?;
+            self.restored = true;
+        } else if self.rank == 0 {
+            eprintln!(
+                "{}: written by {ranks} ranks, resumed by {}: the environments restart \
+                 (every rank's tasks are kept)",
+                dir.display(),
+                self.comm.size()
+            );
+        }
+        Ok(())
     }
 }

@@ -1,8 +1,8 @@
 //! Task sources of a training run. Each is a [`TaskSource`] for the
-//! environments plus what the runner needs from it: a seed at every restart
-//! (so that a resumed run draws the same tasks), the labels of every step, a
-//! hook at the end of each iteration (where a curriculum updates), and its
-//! state in checkpoints.
+//! environments plus what the runner needs from it: a seed at a restart,
+//! the labels of every step, a hook at the end of each iteration (where a
+//! curriculum updates), and its state in checkpoints, its draws included (so
+//! that a resumed run draws the same tasks).
 
 use std::path::Path;
 use std::sync::Arc;
@@ -12,6 +12,7 @@ use rand_chacha::ChaCha8Rng;
 use tacl_curriculum::tacl::UpdateLog;
 use tacl_dist::Comm;
 use tacl_sim::{EpisodeInfo, SegmentOutcome, SimError, TaskSource};
+use tacl_tasks::rng_state::RngState;
 use tacl_tasks::{RandomFeasibleSampler, Trajectory};
 
 use crate::config::TrainConfig;
@@ -23,7 +24,7 @@ use crate::terrain::Terrain;
 pub trait TrainingTasks: TaskSource {
     /// The method it implements.
     fn method(&self) -> Method;
-    /// Reseeds every draw; called at every restart (each checkpoint).
+    /// Reseeds every draw; called at every restart of the environments.
     fn reseed(&mut self, seed: u64);
     /// Sees the labels and finished episodes of one environment step.
     fn observe(&mut self, _segments: &[SegmentOutcome], _episodes: &[EpisodeInfo]) {}
@@ -52,6 +53,30 @@ pub trait TrainingTasks: TaskSource {
     fn before_checkpoint(&mut self) -> Result<()> {
         Ok(())
     }
+    /// This rank's draws between two steps, what [`Self::reseed`] would
+    /// reset (random stream, trajectories handed out), as the source's own
+    /// serde type: checkpoints keep it for every rank, so that a run goes
+    /// on without restarting its environments.
+    fn draws(&self) -> Result<serde_json::Value> {
+        Ok(serde_json::Value::Null)
+    }
+    /// Continues the draws of [`Self::draws`] (after [`Self::load`]).
+    fn set_draws(&mut self, _draws: serde_json::Value) -> Result<()> {
+        Ok(())
+    }
+}
+
+/// A source's draws as JSON (its own serde type).
+pub(crate) fn to_draws(v: &impl serde::Serialize) -> Result<serde_json::Value> {
+    serde_json::to_value(v).map_err(|e| TrainError::config("tasks", e))
+}
+
+/// Reads draws written by [`to_draws`] back with their type.
+pub(crate) fn from_draws<T: serde::de::DeserializeOwned>(v: serde_json::Value) -> Result<T> {
+    serde_json::from_value(v).map_err(|e| TrainError::Checkpoint {
+        path: "tasks draws".into(),
+        reason: format!("not this task source's draws: {e}"),
+    })
 }
 
 /// A task error of environment `env` (no trajectory id yet).
@@ -100,6 +125,15 @@ impl TrainingTasks for RandomFeasibleTasks {
 
     fn reseed(&mut self, seed: u64) {
         self.rng = ChaCha8Rng::seed_from_u64(seed);
+    }
+
+    fn draws(&self) -> Result<serde_json::Value> {
+        to_draws(&RngState::of(&self.rng))
+    }
+
+    fn set_draws(&mut self, draws: serde_json::Value) -> Result<()> {
+        self.rng = from_draws::<RngState>(draws)?.rng();
+        Ok(())
     }
 }
 
@@ -161,5 +195,14 @@ impl TrainingTasks for FileTasks {
 
     fn reseed(&mut self, seed: u64) {
         self.rng = ChaCha8Rng::seed_from_u64(seed);
+    }
+
+    fn draws(&self) -> Result<serde_json::Value> {
+        to_draws(&RngState::of(&self.rng))
+    }
+
+    fn set_draws(&mut self, draws: serde_json::Value) -> Result<()> {
+        self.rng = from_draws::<RngState>(draws)?.rng();
+        Ok(())
     }
 }

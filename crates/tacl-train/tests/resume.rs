@@ -196,3 +196,49 @@ fn non_finite_weights_are_refused_by_tensor_and_a_failed_start_leaves_nothing() 
     assert_eq!(left, ["notes.txt"]);
     assert_eq!(run(Some(&cfg), &b, false).unwrap(), 2);
 }
+
+#[test]
+fn saving_changes_nothing_and_checkpoints_keep_the_environments() {
+    let _turn = TORCH.lock().unwrap_or_else(|e| e.into_inner());
+    tacl_learn::tch::set_num_threads(1);
+    let root = tempfile::tempdir().unwrap();
+    let mut every = tiny();
+    every.runner.save_interval = 1;
+    let mut never = tiny();
+    never.runner.save_interval = 1000;
+    let (a, b) = (root.path().join("every"), root.path().join("never"));
+    assert_eq!(run(Some(&every), &a, false).unwrap(), 6);
+    assert_eq!(run(Some(&never), &b, false).unwrap(), 6);
+    let (la, lb) = (logs(&a), logs(&b));
+    assert_eq!(la.len(), 6);
+    for (i, (x, y)) in la.iter().zip(&lb).enumerate() {
+        assert_eq!(
+            x,
+            y,
+            "iteration {} differs with a checkpoint at every one",
+            i + 1
+        );
+    }
+    assert!(weights(&a, 6) == weights(&b, 6), "the final weights differ");
+    for it in 1..=6 {
+        let env = a.join(format!("checkpoints/ckpt_{it:08}/env/rank-0.json.gz"));
+        assert!(env.is_file(), "{} is missing", env.display());
+    }
+
+    // A run begun before checkpoints kept the environments (no env/ in
+    // them) goes on restarting them at every save interval, as it began.
+    let old = root.path().join("old");
+    let mut three = tiny();
+    three.runner.max_iterations = 2;
+    assert_eq!(run(Some(&three), &old, false).unwrap(), 2);
+    std::fs::remove_dir_all(old.join("checkpoints/ckpt_00000002/env")).unwrap();
+    assert_eq!(run(Some(&tiny()), &old, true).unwrap(), 6);
+    assert!(!old.join("checkpoints/ckpt_00000004/env").exists());
+    let lo = logs(&old);
+    assert_eq!(lo[..2], logs(&b)[..2]);
+    assert_ne!(
+        lo[2],
+        logs(&b)[2],
+        "the restart at the resume changed the rollout"
+    );
+}

@@ -33,16 +33,8 @@ pub fn run(a: &DemoArgs) -> Result<()> {
     std::fs::create_dir_all(&a.out)?;
     let policy = a.out.join("initial-policy.safetensors");
     tacl_terrain::io::write_bytes_atomic(&policy, POLICY)?;
-    let mut table: toml::Table = toml::from_str(DEMO)?;
-    if let Some(toml::Value::Table(t)) = table.get_mut("train")
-        && let Some(toml::Value::Table(r)) = t.get_mut("runner")
-    {
-        r.insert(
-            "init_policy".into(),
-            toml::Value::String(std::path::absolute(&policy)?.display().to_string()),
-        );
-    }
-    let mut cfg = ExperimentConfig::parse(&toml::to_string(&table)?, &a.out)?;
+    let mut cfg =
+        ExperimentConfig::parse_with_init_policy(DEMO, &a.out, &std::path::absolute(&policy)?)?;
     crate::kernels::ensure(cfg.cpu_kernels()?)?;
     if let Some(s) = a.env_steps {
         cfg.env_steps = s;

@@ -55,6 +55,11 @@ pub struct EvalArgs {
     /// for a student, its distillation's). The JSON records it.
     #[arg(long)]
     pub action_delay: Option<usize>,
+    /// Act with the training policy (actions sampled around the mean with
+    /// the learned std, as the rollout samples them) instead of the deployed
+    /// deterministic actor: how far the two differ. Training runs only.
+    #[arg(long)]
+    pub stochastic: bool,
 }
 
 /// The protocol sizes of `--protocol-config` (the paper's counts without one).
@@ -89,8 +94,15 @@ pub fn run(a: &EvalArgs) -> Result<()> {
         seed: a.seed,
         progress: true,
         action_delay_steps: a.action_delay,
+        stochastic: a.stochastic,
     };
     let student = tacl_train::core::folder::RunKind::is_distillation(&a.run);
+    anyhow::ensure!(
+        !(student && a.stochastic),
+        "--stochastic needs a training run; {} is a distillation, whose student acts \
+         deterministically",
+        a.run.display()
+    );
     anyhow::ensure!(
         student || !a.with_teacher,
         "--with-teacher needs a distillation (tacl distill); {} is a training run",
@@ -175,13 +187,18 @@ pub fn run(a: &EvalArgs) -> Result<()> {
 fn print_report(protocol: Protocol, run: &std::path::Path, r: &tacl_eval::EvalReport) {
     let pct = |x: f64| 100.0 * x;
     println!(
-        "{} on {} (iteration {}, {} env steps, action delay {} steps): success {:.1} % \
+        "{} on {} (iteration {}, {} env steps, action delay {} steps{}): success {:.1} % \
          [{:.1}, {:.1}] over {} trials, waypoint completion {:.1} %, falls {:.1} %, {:.0} s",
         protocol,
         run.display(),
         r.iteration,
         r.env_steps,
         r.action_delay_steps,
+        if r.stochastic {
+            ", training policy"
+        } else {
+            ""
+        },
         pct(r.success.rate),
         pct(r.success.ci_low),
         pct(r.success.ci_high),

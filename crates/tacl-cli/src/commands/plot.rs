@@ -51,6 +51,7 @@ pub fn run(a: &PlotArgs) -> Result<()> {
             .iter()
             .filter_map(|r| Some((x(r)?, y(r)? * scale)))
             .collect(),
+        ..Default::default()
     };
     let wall_min: Pick = |r| Some(r.wall_s / 60.0);
     let steps_m: Pick = |r| Some(r.env_steps as f64 / 1e6);
@@ -161,6 +162,7 @@ fn plot_distill(a: &PlotArgs) -> Result<()> {
             .iter()
             .filter_map(|r| Some((r.env_steps as f64 / 1e6, y(r)? * scale)))
             .collect(),
+        ..Default::default()
     };
     let x_label = "distillation environment steps (millions)";
     let losses = out.join("distill-losses.png");

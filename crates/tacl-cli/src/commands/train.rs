@@ -27,6 +27,10 @@ pub struct TrainArgs {
     /// The method (sets tasks.source): randst, file, tacl, tacl-nocvae or hcl.
     #[arg(long)]
     pub method: Option<String>,
+    /// Override runner.num_threads (a new run only: a resume keeps the
+    /// run's own, since the thread count is part of what a seed repeats).
+    #[arg(long)]
+    pub threads: Option<usize>,
 }
 
 /// Runs `tacl train`.
@@ -50,6 +54,15 @@ pub fn run(a: &TrainArgs) -> Result<()> {
         }
         if let Some(s) = a.max_wall_s {
             c.runner.max_wall_s = s;
+        }
+        if let Some(t) = a.threads {
+            anyhow::ensure!(
+                !a.resume,
+                "--threads: a resume keeps the run's own runner.num_threads = {} (the same seed \
+                 repeats its results on the same thread count)",
+                c.runner.num_threads
+            );
+            c.runner.num_threads = t;
         }
         if let Some(m) = &a.method {
             c.tasks.source = tacl_train::Method::parse(m)?;

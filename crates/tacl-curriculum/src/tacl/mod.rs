@@ -21,7 +21,7 @@ use rand_chacha::ChaCha8Rng;
 use tacl_descriptors::{DescriptorBatch, SegmentRef};
 use tacl_tasks::{HardEnergy, RandomFeasibleSampler, SamplerConfig, Trajectory};
 
-pub use crate::records::{Refit, TaclState, Trigger, UpdateLog, UpdateRecord};
+pub use crate::records::{Refit, TaclDraws, TaclState, Trigger, UpdateLog, UpdateRecord};
 pub use config::TaclConfig;
 pub use ranks::{RankLabels, TaskSet};
 
@@ -109,6 +109,29 @@ impl Tacl {
         self.rng = ChaCha8Rng::seed_from_u64(seed);
         self.seed = seed;
         self.live.clear();
+    }
+
+    /// What a restart would reset of the draws: the random stream, the
+    /// next id and the trajectories handed out (this rank's own, where
+    /// [`TaclState`] is rank 0's).
+    pub fn draws(&self) -> TaclDraws {
+        let mut live: Vec<(u64, Trajectory)> =
+            self.live.iter().map(|(k, t)| (*k, t.clone())).collect();
+        live.sort_by_key(|x| x.0);
+        TaclDraws {
+            rng: tacl_tasks::rng_state::RngState::of(&self.rng),
+            seed: self.seed,
+            next_id: self.next_id,
+            live,
+        }
+    }
+
+    /// Continues the draws of [`Self::draws`].
+    pub fn set_draws(&mut self, d: TaclDraws) {
+        self.rng = d.rng.rng();
+        self.seed = d.seed;
+        self.next_id = d.next_id;
+        self.live = d.live.into_iter().collect();
     }
 
     /// The next trajectory of environment `env`.

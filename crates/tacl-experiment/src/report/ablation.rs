@@ -210,12 +210,14 @@ fn in_loop_figures(ctx: &Ctx, md: &mut String) -> Result<()> {
             acc.push(Series {
                 label: r.name.clone(),
                 points: a,
+                ..Default::default()
             });
         }
         if !e.is_empty() {
             energy.push(Series {
                 label: r.name.clone(),
                 points: e,
+                ..Default::default()
             });
         }
     }

@@ -66,7 +66,11 @@ pub(crate) fn family_chart(
 ) -> Result<()> {
     let series = fam
         .into_iter()
-        .map(|(label, points)| Series { label, points })
+        .map(|(label, points)| Series {
+            label,
+            points,
+            ..Default::default()
+        })
         .collect();
     chart(&fig.join(name), title, x, "success", series, true)?;
     let _ = writeln!(md, "![{title}](figures/{name})\n");

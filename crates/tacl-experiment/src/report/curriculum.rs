@@ -242,6 +242,7 @@ fn run_part(ctx: &Ctx, md: &mut String, r: &RunSpec) -> Result<Option<RunPart>> 
             .map(|(l, pts)| Series {
                 label: l.clone(),
                 points: pts.clone(),
+                ..Default::default()
             })
             .collect(),
         true,
@@ -251,10 +252,12 @@ fn run_part(ctx: &Ctx, md: &mut String, r: &RunSpec) -> Result<Option<RunPart>> 
         height: Series {
             label: r.name.clone(),
             points: hp,
+            ..Default::default()
         },
         difficulty: Series {
             label: r.name.clone(),
             points: dp,
+            ..Default::default()
         },
         bins_rows: bins_rows(&r.name, &shares, &notes),
         frontier_rows: frontier,

@@ -30,16 +30,22 @@ pub(crate) fn learning_curves(ctx: &Ctx, md: &mut String) -> Result<()> {
                     by_it.entry(e.iteration).or_default().push(e);
                 }
             }
-            let pts = by_it
+            // The seeds' trials pooled at each checkpoint, with the 95 %
+            // interval as a band.
+            let rates: Vec<(f64, Rate)> = by_it
                 .values()
                 .map(|v| {
                     let refs: Vec<&EvalReport> = v.iter().collect();
-                    (v[0].env_steps as f64 / 1e6, pooled(&refs).rate)
+                    (v[0].env_steps as f64 / 1e6, pooled(&refs))
                 })
                 .collect();
             series.push(Series {
                 label: m.clone(),
-                points: pts,
+                points: rates.iter().map(|(x, r)| (*x, r.rate)).collect(),
+                band: rates
+                    .iter()
+                    .map(|(x, r)| (*x, r.ci_low, r.ci_high))
+                    .collect(),
             });
         }
         let name = format!("learning-{}.png", p.name());
@@ -83,6 +89,7 @@ pub(crate) fn protocol_figures(ctx: &Ctx, md: &mut String) -> Result<()> {
                                     .into_iter()
                                     .map(|(g, r)| (f64::from(g.height_m.unwrap_or(0.0)), r.rate))
                                     .collect(),
+                                ..Default::default()
                             }
                         })
                         .collect();
@@ -156,6 +163,7 @@ pub(crate) fn protocol_figures(ctx: &Ctx, md: &mut String) -> Result<()> {
                     .map(|(h, pts)| Series {
                         label: format!("{:.2} m", h as f64 / 1000.0),
                         points: pts,
+                        ..Default::default()
                     })
                     .collect();
                 let name = format!("directions-{m}.png");
@@ -229,6 +237,7 @@ fn levels_comparison(
             .map(|(a, c)| Series {
                 label: a.name.clone(),
                 points: c.iter().map(|(l, v)| (*l as f64, pick(v))).collect(),
+                ..Default::default()
             })
             .collect();
         chart(

@@ -23,11 +23,13 @@ mod goals;
 pub mod obs;
 mod observe;
 mod segment;
+mod snapshot;
 pub(crate) mod state;
 mod step;
 mod terminations;
 
 pub use segment::{SegmentEnd, SegmentOutcome};
+pub use snapshot::{EnvSnapshot, OneEnv};
 pub use step::{EpisodeInfo, waypoint_completion};
 
 use super::obs::N_OBS;

@@ -19,6 +19,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use crate::core::folder::RunLayout;
 use crate::error::{Result, TrainError};
 
 /// The runner's counters at a checkpoint.
@@ -115,12 +116,17 @@ impl Checkpoints {
         self.list().pop()
     }
 
-    /// Complete checkpoints at multiples of `save_interval`, newest first.
+    /// Complete checkpoints a run resumes from exactly, newest first: those
+    /// that keep the environments' state ([`RunLayout::ENV_STATE`]), and
+    /// those at multiples of `save_interval`, where a run that does not keep
+    /// it restarts its environments.
     pub fn resume_points(&self, save_interval: u64) -> Vec<(u64, PathBuf)> {
         let mut v: Vec<_> = self
             .list()
             .into_iter()
-            .filter(|(i, _)| i.is_multiple_of(save_interval.max(1)))
+            .filter(|(i, d)| {
+                i.is_multiple_of(save_interval.max(1)) || d.join(RunLayout::ENV_STATE).is_dir()
+            })
             .collect();
         v.reverse();
         v

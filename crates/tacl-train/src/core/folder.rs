@@ -69,7 +69,8 @@ impl RunKind {
 /// robot.xml, initial-policy.safetensors   a training run's own copies
 /// teacher/                       a distillation's copy of its teacher run
 /// checkpoints/ckpt_<iteration>/  policy.safetensors | student.safetensors,
-///                                optimizer.safetensors, tasks/, state.json
+///                                optimizer.safetensors, tasks/, env/,
+///                                state.json
 /// ```
 #[derive(Clone, Debug)]
 pub struct RunLayout {
@@ -104,6 +105,10 @@ impl RunLayout {
     pub const OPTIMIZER: &'static str = "optimizer.safetensors";
     /// A checkpoint's task-source state folder.
     pub const TASKS: &'static str = "tasks";
+    /// A training checkpoint's environment-state folder: one
+    /// `rank-<r>.json.gz` per rank; a checkpoint that has it resumes as is,
+    /// without restarting the environments.
+    pub const ENV_STATE: &'static str = "env";
     /// A checkpoint's counters, written last.
     pub const STATE: &'static str = "state.json";
 

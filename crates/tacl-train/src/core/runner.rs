@@ -82,9 +82,15 @@ pub struct Done<'a> {
 pub trait Algorithm {
     /// One line of `metrics.jsonl`.
     type Record: Serialize;
+    /// Whether the environments restart before `iteration` (`first`: this
+    /// call's first). By default at every save interval too, so that a
+    /// checkpoint that keeps no environment state resumes exactly.
+    fn restarts_before(&self, iteration: u64, first: bool, save_interval: u64) -> bool {
+        first || iteration.is_multiple_of(save_interval)
+    }
     /// Restarts every environment (and the algorithm's own recurrent state)
-    /// from the seeds of `iteration`: at each call's start and at every
-    /// resume point.
+    /// from the seeds of `iteration`, where [`Algorithm::restarts_before`]
+    /// says.
     fn restart(&mut self, iteration: u64) -> Result<()>;
     /// Collect: iteration `iteration`'s rollout; finished episodes go to
     /// `episodes`.
@@ -223,7 +229,7 @@ impl RunLoop<'_> {
         let mut it = start_it;
         while stop_reason(r, self.opts, &state, it - start_it).is_none() {
             let t0 = Instant::now();
-            if it.is_multiple_of(r.save_interval) || it == start_it {
+            if alg.restarts_before(it, it == start_it, r.save_interval) {
                 alg.restart(it)?;
             }
             // Collect and reduce.

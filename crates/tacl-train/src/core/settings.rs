@@ -61,10 +61,12 @@ pub struct Runner<K: RunnerKind> {
     /// a comparison. Range [0, 10^15].
     pub max_env_steps: u64,
     /// A checkpoint every this many iterations (reference: 100 early on).
-    /// Every checkpoint is also an episode boundary: all environments (and
-    /// a distillation's cameras and GRU states) restart from seeds of
-    /// (seed, iteration), so that a resumed run continues exactly as the
-    /// uninterrupted one. Default 50. Range [1, 10^6].
+    /// A training checkpoint keeps the environments' state, so it changes
+    /// nothing in training and any checkpoint resumes exactly. A
+    /// distillation's checkpoint is an episode boundary: its environments,
+    /// cameras and GRU states restart from seeds of (seed, iteration), as do
+    /// those of training runs begun before checkpoints kept that state.
+    /// Default 50. Range [1, 10^6].
     pub save_interval: u64,
     /// Checkpoints kept on disk (older ones are deleted; 0 keeps all).
     /// Training default 5; distillation default 3 (a distillation's
@@ -111,11 +113,18 @@ impl<K: RunnerKind> Default for Runner<K> {
 impl<K: RunnerKind> Runner<K> {
     /// Checks the shared fields against their ranges, and that no key is
     /// unknown.
-    pub fn check(&self) -> Result<()> {
+    pub fn check(&self) -> Result<()>
+    where
+        K: Serialize + serde::de::DeserializeOwned,
+    {
         if let Some(k) = self.unknown.keys().next() {
+            // The known keys, as serde would list them for a plain table.
+            let known = toml::Table::try_from(Self::default())
+                .map(|t| t.keys().cloned().collect::<Vec<_>>().join(", "))
+                .unwrap_or_default();
             return Err(TrainError::config(
                 &format!("runner.{k}"),
-                "unknown field (see the documented fields of [runner])",
+                format!("unknown field `{k}`, expected one of: {known}"),
             ));
         }
         check(

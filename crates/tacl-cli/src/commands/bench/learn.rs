@@ -136,6 +136,7 @@ fn draw(
                     .iter()
                     .map(|q| (q.env_steps as f64 / 1e6, 100.0 * q.waypoint_completion))
                     .collect(),
+                ..Default::default()
             })
         })
         .collect();
