@@ -13,9 +13,11 @@ fn tacl(args: &[&str]) -> std::process::Output {
 }
 
 /// A tiny flat-ground run with short episodes, so that completions are
-/// logged within a few iterations.
+/// logged within a few iterations; its wall budget (a microsecond) must not
+/// stop a seed short of the equal steps.
 const TINY: &str = "seed = 3\n[map]\npreset = \"flat\"\nflat_size_m = [6.0, 6.0]\n\
     [runner]\nnum_envs = 4\nsteps_per_env = 8\nnum_threads = 1\nsave_interval = 2\nprogress = false\n\
+    max_wall_s = 0.000001\n\
     [env.episode]\nepisode_length_s = 0.4\n[tasks.sampler]\nnum_waypoints = 3\n\
     [policy]\nactor_hidden = [32, 32]\ncritic_hidden = [32, 32]\n";
 

@@ -135,12 +135,24 @@ pub fn train_seed(cfg: &TrainConfig, seed: u64, env_steps: u64, out: &Path) -> R
     c.runner.max_env_steps = env_steps;
     let per_iteration = (c.runner.num_envs * c.runner.steps_per_env) as u64;
     c.runner.max_iterations = env_steps.div_ceil(per_iteration).max(1);
+    // Equal steps, whatever the time: the configuration's wall budget would
+    // stop a slow seed short.
+    c.runner.max_wall_s = 0.0;
     let resume = RunKind::of(&dir) == Some(RunKind::Training);
     let opts = RunOptions {
         resume,
         ..Default::default()
     };
-    crate::train(Some(&c), &dir, &opts)?;
+    let end = crate::train(Some(&c), &dir, &opts)?;
+    if end.env_steps < env_steps {
+        return Err(crate::TrainError::config(
+            "--env-steps",
+            format!(
+                "seed {seed} stopped at {} of {env_steps} env steps ({})",
+                end.env_steps, end.stopped_by
+            ),
+        ));
+    }
     Ok(())
 }
 
