@@ -81,7 +81,8 @@ impl Environment {
     }
 
     /// Restarts every environment with the seeds the runner uses at
-    /// `iteration` (it restarts at 0 and at every checkpoint).
+    /// `iteration` (a run restarts at 0; runs begun before checkpoints kept
+    /// the environments' state, also at every save interval).
     pub fn restart(&mut self, iteration: u64) -> Result<()> {
         let seed = self.cfg.seed;
         self.tasks

@@ -276,8 +276,9 @@ impl VecEnv {
     /// Starts every environment afresh as if just built with `seed` for its
     /// per-environment draws (commands, reset angles, random episode start):
     /// the state afterwards depends only on the construction, `seed` and
-    /// `tasks`. The runner restarts at every checkpoint, so that a resumed
-    /// run continues exactly as the uninterrupted one.
+    /// `tasks`. A training run restarts once, before its first iteration
+    /// (its checkpoints keep [`VecEnv::snapshot`]); a distillation at every
+    /// checkpoint, so that a resumed run continues exactly.
     pub fn restart(&mut self, seed: u64, tasks: &mut dyn TaskSource) -> Result<()> {
         for (i, e) in self.envs.iter_mut().enumerate() {
             e.rng = ChaCha8Rng::seed_from_u64(env_seed(seed, i));
