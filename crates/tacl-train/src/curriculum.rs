@@ -388,11 +388,10 @@ impl TrainingTasks for HclTasks {
     }
 
     fn draws(&self) -> Result<serde_json::Value> {
-        crate::tasks::to_draws(&tacl_tasks::rng_state::RngState::of(&self.rng))
+        crate::tasks::rng_draws(&self.rng)
     }
 
     fn set_draws(&mut self, draws: serde_json::Value) -> Result<()> {
-        self.rng = crate::tasks::from_draws::<tacl_tasks::rng_state::RngState>(draws)?.rng();
-        Ok(())
+        crate::tasks::set_rng_draws(&mut self.rng, draws)
     }
 }

@@ -79,6 +79,17 @@ pub(crate) fn from_draws<T: serde::de::DeserializeOwned>(v: serde_json::Value) -
     })
 }
 
+/// The draws of a source whose only draws are one stream.
+pub(crate) fn rng_draws(rng: &ChaCha8Rng) -> Result<serde_json::Value> {
+    to_draws(&RngState::of(rng))
+}
+
+/// Continues the stream of [`rng_draws`].
+pub(crate) fn set_rng_draws(rng: &mut ChaCha8Rng, draws: serde_json::Value) -> Result<()> {
+    *rng = from_draws::<RngState>(draws)?.rng();
+    Ok(())
+}
+
 /// A task error of environment `env` (no trajectory id yet).
 pub(crate) fn task_error(env: usize, e: impl std::fmt::Display) -> SimError {
     SimError::Task {
@@ -128,12 +139,11 @@ impl TrainingTasks for RandomFeasibleTasks {
     }
 
     fn draws(&self) -> Result<serde_json::Value> {
-        to_draws(&RngState::of(&self.rng))
+        rng_draws(&self.rng)
     }
 
     fn set_draws(&mut self, draws: serde_json::Value) -> Result<()> {
-        self.rng = from_draws::<RngState>(draws)?.rng();
-        Ok(())
+        set_rng_draws(&mut self.rng, draws)
     }
 }
 
@@ -198,11 +208,10 @@ impl TrainingTasks for FileTasks {
     }
 
     fn draws(&self) -> Result<serde_json::Value> {
-        to_draws(&RngState::of(&self.rng))
+        rng_draws(&self.rng)
     }
 
     fn set_draws(&mut self, draws: serde_json::Value) -> Result<()> {
-        self.rng = from_draws::<RngState>(draws)?.rng();
-        Ok(())
+        set_rng_draws(&mut self.rng, draws)
     }
 }

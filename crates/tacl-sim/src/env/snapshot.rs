@@ -29,7 +29,7 @@ pub struct EnvSnapshot {
     pub action_delay: usize,
     /// The observations, `num_envs x N_OBS`.
     pub obs: Vec<f32>,
-    /// The last step's rewards, dones and time-outs.
+    /// The last step's rewards.
     pub rewards: Vec<f32>,
     /// The last step's episode ends.
     pub dones: Vec<bool>,
@@ -50,7 +50,7 @@ pub struct OneEnv {
     pub rng: RngState,
     /// The trajectory it follows.
     pub task: Trajectory,
-    /// The goal it heads to, and the steps it has spent within reach.
+    /// The goal it heads to.
     pub goal_idx: usize,
     /// Steps within reach of the goal so far.
     pub reach_timer: u32,
@@ -60,21 +60,21 @@ pub struct OneEnv {
     pub episode_step: u32,
     /// Whether the next reset is the first after a restart.
     pub first_reset: bool,
-    /// The raw actions of the last 8 steps (the delay line) and its head.
+    /// The raw actions of the last 8 steps (the delay line).
     pub raw_action_hist: Vec<[f32; NUM_JOINTS]>,
     /// The delay line's head.
     pub hist_head: usize,
-    /// Applied action now, and the one before.
+    /// The applied action.
     pub action: [f64; NUM_JOINTS],
     /// The applied action before.
     pub last_action: [f64; NUM_JOINTS],
     /// Joint velocities before the last step.
     pub dof_vel_prev: [f64; NUM_JOINTS],
-    /// Torques of the last physics step, and of the step before it.
+    /// Torques of the last physics step.
     pub torques: [f64; NUM_JOINTS],
     /// Torques of the previous policy step.
     pub last_torques: [f64; NUM_JOINTS],
-    /// Feet contacts of the last step, raw and filtered.
+    /// Feet contacts of the last step, raw.
     pub last_contact: [bool; 4],
     /// Filtered feet contacts.
     pub contact_filt: [bool; 4],
@@ -90,17 +90,17 @@ pub struct OneEnv {
     pub delta_yaw: f32,
     /// Yaw error to the next goal.
     pub delta_next_yaw: f32,
-    /// Where the open segment started, and its time limit.
+    /// The step the open segment started at.
     pub seg_start_step: u32,
     /// The open segment's time limit, s.
     pub seg_limit_s: f64,
     /// Whether the open segment is labelled.
     pub labelling: bool,
-    /// The episode's return and its sums per reward term.
+    /// The episode's return.
     pub ep_return: f64,
     /// Sums per reward term.
     pub ep_terms: Vec<f64>,
-    /// The last step's reward, episode end and time-out.
+    /// The last step's reward.
     pub reward: f32,
     /// The last step ended the episode.
     pub done: bool,
