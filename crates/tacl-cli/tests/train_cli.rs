@@ -148,6 +148,13 @@ fn a_run_killed_while_pruning_leaves_no_half_checkpoint_and_resumes_exactly() {
     std::fs::create_dir_all(ck.join("ckpt_00000001")).unwrap();
     std::fs::write(ck.join("ckpt_00000001/policy.safetensors"), b"x").unwrap();
 
+    // A resume keeps the run's thread count.
+    let o = tacl(
+        &["train", "--resume", "--out", &s(&killed), "--threads", "2"],
+        &[],
+    );
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(text(&o).contains("--threads"), "{}", text(&o));
     let o = tacl(&["train", "--resume", "--out", &s(&killed)], &[]);
     assert!(o.status.success(), "{}", text(&o));
     let left: Vec<String> = std::fs::read_dir(&ck)
@@ -201,6 +208,14 @@ fn bad_configurations_and_checkpoints_are_refused_and_leave_the_run_as_it_was() 
             out.display()
         );
     }
+    // A thread count out of range from the command line, the same way.
+    let cfg = write("tiny.toml", TINY);
+    let out = root.path().join("run-threads");
+    let args = ["train", "--config", &s(&cfg), "--out", &s(&out)];
+    let o = tacl(&[&args[..], &["--threads", "0"]].concat(), &[]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(text(&o).contains("runner.num_threads"), "{}", text(&o));
+    assert!(!out.exists(), "--threads 0 created {}", out.display());
 
     // Two runs of different network shapes.
     let a_cfg = write("a.toml", TINY);
