@@ -50,7 +50,7 @@ pub fn macs_per_sample(layout: ObsLayout, actions: usize, p: &PolicyConfig) -> f
         + layout.n_priv_explicit
         + p.priv_encoder.last().copied().unwrap_or(0) as usize;
     let backbone = chain(backbone_in, &p.actor_hidden, Some(actions));
-    let critic = chain(layout.num_obs(), &p.critic_hidden, Some(1));
+    let critic = chain(p.critic_inputs(&layout), &p.critic_hidden, Some(1));
     scan + privenc + backbone + critic
 }
 

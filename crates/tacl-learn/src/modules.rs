@@ -61,6 +61,11 @@ pub struct PolicyConfig {
     /// 4.8 action clip, so the untrained Go2 falls within seconds; 0.01
     /// starts from the default pose plus exploration noise. Range (0, 1].
     pub actor_output_gain: f64,
+    /// Whether the critic reads the proprioceptive history (the reference's
+    /// critic reads the whole observation). The critic already sees the
+    /// privileged state the history stands in for, and the history is 530
+    /// of the 753 inputs: `false` feeds it the first 223 only.
+    pub critic_history: bool,
 }
 
 impl Default for PolicyConfig {
@@ -73,6 +78,7 @@ impl Default for PolicyConfig {
             init_noise_std: 1.0,
             estimator_hidden: vec![128, 64],
             actor_output_gain: 1.0,
+            critic_history: true,
         }
     }
 }
@@ -163,8 +169,18 @@ impl PolicyConfig {
         let backbone_in =
             l(layout.n_proprio) + scan_latent + l(layout.n_priv_explicit) + priv_latent;
         n += mlp_parameters(backbone_in, &self.actor_hidden, Some(l(num_actions)));
-        n += mlp_parameters(l(layout.num_obs()), &self.critic_hidden, Some(1));
+        n += mlp_parameters(l(self.critic_inputs(layout)), &self.critic_hidden, Some(1));
         n + l(num_actions)
+    }
+
+    /// How many leading observation values the critic reads: all of them,
+    /// or all but the history (the layout's last part).
+    pub fn critic_inputs(&self, layout: &ObsLayout) -> usize {
+        if self.critic_history {
+            layout.num_obs()
+        } else {
+            layout.num_obs() - layout.n_proprio * layout.history_len
+        }
     }
 
     /// Parameters of the estimator these sizes build for `layout`.
@@ -275,6 +291,7 @@ pub struct ActorCritic {
     history_encoder: Option<HistoryEncoder>,
     backbone: nn::Sequential,
     critic: nn::Sequential,
+    critic_inputs: i64,
     /// Learnable action standard deviation.
     pub std: Tensor,
 }
@@ -330,9 +347,10 @@ impl ActorCritic {
             None,
             Some(num_actions as i64),
         );
+        let critic_inputs = cfg.critic_inputs(&layout) as i64;
         let critic = mlp(
             p / "critic",
-            layout.num_obs() as i64,
+            critic_inputs,
             &cfg.critic_hidden,
             None,
             Some(1),
@@ -350,6 +368,7 @@ impl ActorCritic {
             history_encoder,
             backbone,
             critic,
+            critic_inputs,
             std,
         }
     }
@@ -420,7 +439,12 @@ impl ActorCritic {
 
     /// Critic value, shape `[n]`.
     pub fn value(&self, obs: &Tensor) -> Tensor {
-        obs.apply(&self.critic).squeeze_dim(1)
+        let inputs = if self.critic_inputs == self.layout.num_obs() as i64 {
+            obs.shallow_clone()
+        } else {
+            obs.narrow(1, 0, self.critic_inputs)
+        };
+        inputs.apply(&self.critic).squeeze_dim(1)
     }
 
     /// Log-probability of `actions` under N(mean, std), summed over actions.

@@ -6,7 +6,7 @@
 
 use tacl_learn::modules::{Estimator, MAX_NETWORK_PARAMETERS};
 use tacl_learn::student::{DepthEncoder, StudentConfig, parameter_count};
-use tacl_learn::tch::{Device, nn};
+use tacl_learn::tch::{Device, Kind, Tensor, nn};
 use tacl_learn::{ActorCritic, ObsLayout, PolicyConfig, Ppo, PpoConfig};
 
 const TEACHER: ObsLayout = ObsLayout {
@@ -27,6 +27,10 @@ fn the_counts_are_the_built_networks_parameters() {
             scan_encoder: vec![7],
             priv_encoder: vec![5, 3],
             estimator_hidden: vec![],
+            ..Default::default()
+        },
+        PolicyConfig {
+            critic_history: false,
             ..Default::default()
         },
     ] {
@@ -54,6 +58,35 @@ fn the_counts_are_the_built_networks_parameters() {
         let vs = nn::VarStore::new(Device::Cpu);
         DepthEncoder::new(&vs.root(), cfg.clone(), 53).unwrap();
         assert_eq!(parameter_count(&vs) as u64, cfg.parameters(53));
+    }
+}
+
+#[test]
+fn a_critic_without_the_history_reads_only_what_precedes_it() {
+    let n = TEACHER.num_obs() as i64;
+    let before_history = n - (TEACHER.n_proprio * TEACHER.history_len) as i64;
+    let obs = Tensor::randn([5, n], (Kind::Float, Device::Cpu));
+    let other = obs.copy();
+    let _ = other
+        .narrow(1, before_history, n - before_history)
+        .fill_(3.0);
+    for (critic_history, same) in [(false, true), (true, false)] {
+        let cfg = PolicyConfig {
+            critic_history,
+            ..Default::default()
+        };
+        assert_eq!(
+            cfg.critic_inputs(&TEACHER) as i64,
+            if critic_history { n } else { before_history }
+        );
+        let vs = nn::VarStore::new(Device::Cpu);
+        let ac = ActorCritic::new(&vs.root(), TEACHER, 12, &cfg);
+        let diff = f64::try_from((ac.value(&obs) - ac.value(&other)).abs().max()).unwrap();
+        assert_eq!(
+            diff == 0.0,
+            same,
+            "critic_history = {critic_history}: {diff}"
+        );
     }
 }
 
