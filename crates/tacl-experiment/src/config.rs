@@ -493,6 +493,8 @@ impl ExperimentConfig {
                 };
                 let iterations = self.env_steps.div_ceil(per_it).clamp(1, 1_000_000_000);
                 let mut runner = toml::Table::new();
+                // The starting policy is evaluated too (the curves' first point).
+                runner.insert("save_initial".into(), toml::Value::Boolean(true));
                 for (k, v) in [
                     ("max_env_steps", self.env_steps as i64),
                     ("save_interval", self.save_every_iterations() as i64),

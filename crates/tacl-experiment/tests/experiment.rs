@@ -183,10 +183,14 @@ random_trials = 8
         "{report}"
     );
     assert!(out.join("summary.json").is_file());
-    // Checkpoints at 3 and 6 iterations, each evaluated with every protocol;
-    // the final protocol on the last one only.
+    // Checkpoints at 0 (the starting policy), 3 and 6 iterations, each
+    // evaluated with every protocol; the final protocol on the last one only.
     let evals = out.join("evals/tacl-seed1");
-    assert_eq!(std::fs::read_dir(&evals).unwrap().count(), 5);
+    assert_eq!(std::fs::read_dir(&evals).unwrap().count(), 7);
+    let start: tacl_eval::EvalReport =
+        serde_json::from_slice(&std::fs::read(evals.join("map-a-climb-00000000.json")).unwrap())
+            .unwrap();
+    assert_eq!((start.iteration, start.env_steps), (0, 0));
     assert!(evals.join("approach-00000006.json").is_file());
     assert!(!evals.join("approach-00000003.json").exists());
     assert!(report.contains("| tacl | approach |"), "{report}");

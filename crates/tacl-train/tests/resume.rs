@@ -43,6 +43,18 @@ fn weights(dir: &Path, it: u64) -> Vec<u8> {
     std::fs::read(dir.join(format!("checkpoints/ckpt_{it:08}/policy.safetensors"))).unwrap()
 }
 
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let e = e.unwrap();
+        let dest = to.join(e.file_name());
+        match e.file_type().unwrap().is_dir() {
+            true => copy_dir(&e.path(), &dest),
+            false => drop(std::fs::copy(e.path(), dest).unwrap()),
+        }
+    }
+}
+
 fn run(cfg: Option<&TrainConfig>, out: &Path, resume: bool) -> tacl_train::Result<u64> {
     let opts = TrainOptions {
         resume,
@@ -204,6 +216,7 @@ fn saving_changes_nothing_and_checkpoints_keep_the_environments() {
     let root = tempfile::tempdir().unwrap();
     let mut every = tiny();
     every.runner.save_interval = 1;
+    every.runner.save_initial = true;
     let mut never = tiny();
     never.runner.save_interval = 1000;
     let (a, b) = (root.path().join("every"), root.path().join("never"));
@@ -220,10 +233,20 @@ fn saving_changes_nothing_and_checkpoints_keep_the_environments() {
         );
     }
     assert!(weights(&a, 6) == weights(&b, 6), "the final weights differ");
-    for it in 1..=6 {
+    for it in 0..=6 {
         let env = a.join(format!("checkpoints/ckpt_{it:08}/env/rank-0.json.gz"));
         assert!(env.is_file(), "{} is missing", env.display());
     }
+    // The initial checkpoint is a resume point like any other: resumed from
+    // it, the run repeats itself.
+    let c = root.path().join("from-initial");
+    copy_dir(&a, &c);
+    for it in 1..=6 {
+        std::fs::remove_dir_all(c.join(format!("checkpoints/ckpt_{it:08}"))).unwrap();
+    }
+    assert_eq!(run(None, &c, true).unwrap(), 6);
+    assert_eq!(logs(&c), la, "resumed from iteration 0");
+    assert!(weights(&c, 6) == weights(&a, 6), "resumed from iteration 0");
 
     // A run begun before checkpoints kept the environments (no env/ in
     // them) goes on restarting them at every save interval, as it began.

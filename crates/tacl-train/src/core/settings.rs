@@ -68,6 +68,11 @@ pub struct Runner<K: RunnerKind> {
     /// those of training runs begun before checkpoints kept that state.
     /// Default 50. Range [1, 10^6].
     pub save_interval: u64,
+    /// Also write a checkpoint before the first iteration (iteration 0:
+    /// the initial policy and the environments it starts from), so that
+    /// the starting policy can be evaluated beside the trained ones.
+    /// `tacl experiment` sets it for its runs. Default false.
+    pub save_initial: bool,
     /// Checkpoints kept on disk (older ones are deleted; 0 keeps all).
     /// Training default 5; distillation default 3 (a distillation's
     /// checkpoint is about 100 MB: weights and Adam moments of 8.9 M
@@ -100,6 +105,7 @@ impl<K: RunnerKind> Default for Runner<K> {
             max_wall_s: 0.0,
             max_env_steps: 0,
             save_interval: 50,
+            save_initial: false,
             keep_checkpoints: d.keep_checkpoints,
             episode_window: d.episode_window,
             device: "auto".into(),
