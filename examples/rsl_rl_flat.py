@@ -65,12 +65,45 @@ def train_cfg(steps_per_env: int) -> dict:
     }
 
 
+class CurveEnv(RslRlEnv):
+    """Appends one curve line at the end of every iteration's rollout: the
+    completion and return of the last finished episodes, which the update
+    that follows does not change."""
+
+    def __init__(self, cfg, curve, iterations, **kw):
+        super().__init__(cfg, **kw)
+        self.curve, self.iterations, self.t0 = curve, iterations, time.time()
+
+    def step(self, actions):
+        out = super().step(actions)
+        if self._steps % self._steps_per_iteration == 0:
+            c = sum(self.completion) / max(len(self.completion), 1)
+            r = sum(self.returns) / max(len(self.returns), 1)
+            rec = {
+                "iteration": self.iteration,
+                "env_steps": self.env_steps,
+                "wall_s": time.time() - self.t0,
+                "waypoint_completion": c,
+                "return": r,
+            }
+            self.curve.write(json.dumps(rec) + "\n")
+            self.curve.flush()
+            it = self.iteration
+            if it % 10 == 0 or it == self.iterations:
+                print(
+                    f"iteration {it}/{self.iterations}  {self.env_steps} env steps  "
+                    f"completion {100 * c:.1f} %  return {r:.2f}  wall {rec['wall_s']:.0f} s",
+                    flush=True,
+                )
+        return out
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--config", type=pathlib.Path, default=ROOT / "configs/go2-flat-cpu-noest.toml")
     p.add_argument("--iterations", type=int, default=250)
     p.add_argument("--out", type=pathlib.Path, default=ROOT / "out/rsl-rl-flat")
-    p.add_argument("--threads", type=int, default=2)
+    p.add_argument("--threads", type=int, default=2, help="torch's and the environment's threads")
     p.add_argument("--seed", type=int, default=1)
     args = p.parse_args()
     torch.set_num_threads(args.threads)
@@ -78,29 +111,14 @@ def main() -> None:
     args.out.mkdir(parents=True, exist_ok=True)
     cfg = tomllib.loads(args.config.read_text())
     cfg["seed"] = args.seed
-    env = RslRlEnv(cfg, run_dir=args.out / "tasks", steps_per_iteration=24)
-    runner = OnPolicyRunner(env, train_cfg(24), log_dir=str(args.out / "tb"), device="cpu")
-    t0 = time.time()
+    # One count for both pools, as `tacl train --threads` sets it.
+    cfg.setdefault("runner", {})["num_threads"] = args.threads
     with open(args.out / "curve.jsonl", "w") as f:
-        for it in range(1, args.iterations + 1):
-            runner.learn(num_learning_iterations=1)
-            c = sum(env.completion) / max(len(env.completion), 1)
-            r = sum(env.returns) / max(len(env.returns), 1)
-            rec = {
-                "iteration": it,
-                "env_steps": env.env_steps,
-                "wall_s": time.time() - t0,
-                "waypoint_completion": c,
-                "return": r,
-            }
-            f.write(json.dumps(rec) + "\n")
-            f.flush()
-            if it % 10 == 0 or it == args.iterations:
-                print(
-                    f"iteration {it}/{args.iterations}  {env.env_steps} env steps  "
-                    f"completion {100 * c:.1f} %  return {r:.2f}  wall {rec['wall_s']:.0f} s",
-                    flush=True,
-                )
+        env = CurveEnv(cfg, f, args.iterations, run_dir=args.out / "tasks", steps_per_iteration=24)
+        runner = OnPolicyRunner(env, train_cfg(24), log_dir=str(args.out / "tb"), device="cpu")
+        # One call for the whole run: rsl_rl's logger then counts iterations
+        # (a call per iteration would start its TensorBoard steps at 0 each time).
+        runner.learn(num_learning_iterations=args.iterations)
     torch.save(runner.alg.actor.state_dict(), args.out / "actor.pt")
 
 
