@@ -2,9 +2,10 @@
 
 mod commands;
 mod kernels;
+mod openmp;
 mod output;
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
 /// Train legged robots across unstructured terrain with a trajectory-level
 /// automatic curriculum.
@@ -47,36 +48,6 @@ enum Command {
     Bench(commands::bench::BenchArgs),
 }
 
-/// How long libtorch's idle OpenMP threads spin before they sleep, in GNU
-/// OpenMP's units (docs/BENCHMARKS.md, "OpenMP waiting"). libgomp's default
-/// (300 000, some milliseconds) takes the cores from the rayon threads that
-/// simulate and sample between two tensor operations; passive waiting (0)
-/// makes every operation of the PPO update wake its threads through the
-/// kernel, which left the update no faster on two threads than on one. A short
-/// spin keeps the threads awake within an update and out of the way between
-/// phases.
-const OPENMP_SPIN_COUNT: &str = "30000";
-
-/// GNU OpenMP reads its settings once, when the library loads, so the program
-/// starts itself again with [`OPENMP_SPIN_COUNT`] unless the user chose a wait
-/// policy or a spin count.
-fn bounded_openmp_spin() {
-    use std::os::unix::process::CommandExt;
-    if std::env::var_os("OMP_WAIT_POLICY").is_some() || std::env::var_os("GOMP_SPINCOUNT").is_some()
-    {
-        return;
-    }
-    let Ok(exe) = std::env::current_exe() else {
-        return;
-    };
-    let err = std::process::Command::new(exe)
-        .args(std::env::args_os().skip(1))
-        .env("GOMP_SPINCOUNT", OPENMP_SPIN_COUNT)
-        .exec();
-    // Only reached when the exec failed: run as we are.
-    eprintln!("warning: could not restart with GOMP_SPINCOUNT={OPENMP_SPIN_COUNT}: {err}");
-}
-
 /// glibc serves allocations above 32 MiB (every minibatch activation of the
 /// reference networks) with a fresh mmap and gives them back on free, so each
 /// PPO minibatch pays their page faults again; from the heap, freed memory
@@ -91,12 +62,27 @@ fn reuse_large_allocations() {
     }
 }
 
+/// `tacl --version`: the program's and the engines' it runs on (MuJoCo as
+/// loaded, libtorch as built against).
+fn version() -> String {
+    format!(
+        "{} (MuJoCo {}, libtorch {})",
+        env!("CARGO_PKG_VERSION"),
+        mujoco_rs::mujoco_version(),
+        tacl_learn::LIBTORCH_VERSION
+    )
+}
+
 fn main() -> std::process::ExitCode {
-    bounded_openmp_spin();
+    openmp::choose_wait_policy();
     reuse_large_allocations();
     // Usage errors exit 1 like every other refused input (clap's own is 2);
     // help and version print and exit 0.
-    let cli = match Cli::try_parse() {
+    let cli = match Cli::command()
+        .version(version().leak() as &str)
+        .try_get_matches()
+        .and_then(|m| Cli::from_arg_matches(&m))
+    {
         Ok(c) => c,
         Err(e) => {
             let _ = e.print();

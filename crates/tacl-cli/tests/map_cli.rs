@@ -438,3 +438,27 @@ fn heights_of_an_mjcf_scene_export_and_read_at_world_points() {
     assert_eq!(raised, [5 * 8 + 2]);
     assert!((back.heights_m()[5 * 8 + 2] - 2.55).abs() < 1e-6);
 }
+
+#[test]
+fn the_version_names_the_engines() {
+    for args in [&["--version"][..], &["map", "--version"]] {
+        let o = tacl(args);
+        assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+        let out = String::from_utf8_lossy(&o.stdout).into_owned();
+        let engine = |name: &str| {
+            out.split(&format!("{name} "))
+                .nth(1)
+                .and_then(|v| v.split([',', ')']).next())
+                .map(str::to_owned)
+        };
+        for name in ["MuJoCo", "libtorch"] {
+            let v = engine(name).unwrap_or_else(|| panic!("{args:?}: no {name} in {out:?}"));
+            // A wheel's local label (`2.13.0+cu130`) may follow.
+            let v = v.split('+').next().unwrap_or_default();
+            assert!(
+                v.split('.').count() == 3 && v.split('.').all(|p| p.parse::<u32>().is_ok()),
+                "{args:?}: {name} {v:?} in {out:?}"
+            );
+        }
+    }
+}

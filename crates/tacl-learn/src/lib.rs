@@ -31,3 +31,6 @@ pub use ppo::{Ppo, PpoConfig, UpdateStats, load_weights, read_checked};
 pub use storage::{RolloutStorage, Transition};
 /// Re-export of the framework, so dependants use the same version.
 pub use tch;
+
+/// The libtorch this crate was built against (its torch wheel's version).
+pub const LIBTORCH_VERSION: &str = env!("TACL_LIBTORCH_VERSION");

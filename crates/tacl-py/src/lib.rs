@@ -43,7 +43,7 @@ fn set_num_threads(threads: usize) -> PyResult<()> {
 /// against (`torch.__version__` must match it).
 #[pyfunction]
 fn libtorch_version() -> String {
-    env!("TACL_LIBTORCH_VERSION").to_string()
+    tacl_learn::LIBTORCH_VERSION.to_string()
 }
 
 #[pymodule]
