@@ -75,7 +75,13 @@ pub fn choose_wait_policy() {
         return;
     };
     let spin = match busy_cores() {
-        Some(b) if b >= BUSY_CORES => "0",
+        Some(b) if b >= BUSY_CORES => {
+            eprintln!(
+                "note: {b:.1} cores busy with other work: libtorch's threads wait passively \
+                 (GOMP_SPINCOUNT=0; set it to choose)"
+            );
+            "0"
+        }
         _ => SPIN_COUNT_FREE,
     };
     let err = std::process::Command::new(exe)
