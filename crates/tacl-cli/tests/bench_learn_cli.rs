@@ -84,6 +84,13 @@ fn bench_learn_trains_every_seed_once_and_reports_each_milestone() {
     assert_eq!(std::fs::read(&json).unwrap(), first);
     let log = std::fs::read_to_string(out.join("seed-1/metrics.jsonl")).unwrap();
     assert_eq!(log.lines().count(), 5);
+    // tacl runs as a reference (another configuration's folder): the same
+    // milestones as when they were this learner.
+    let runs = format!("runs={}", out.display());
+    let o = tacl(&[&args[..], &["--reference", &runs]].concat());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    assert_eq!(v["runs"], v["tacl"]);
 }
 
 #[test]

@@ -120,6 +120,17 @@ pub fn read_curve(path: &Path) -> Result<Vec<CurvePoint>> {
         .collect()
 }
 
+/// A reference learner's curve of one seed: `dir/curve.jsonl` (another
+/// learner's, as examples/rsl_rl_flat.py writes it), or else the metrics log
+/// of a tacl run in `dir` (another configuration's `bench learn` folder).
+pub fn reference_curve(dir: &Path) -> Result<Vec<CurvePoint>> {
+    let file = dir.join("curve.jsonl");
+    if file.is_file() || !RunLayout::new(dir).has_metrics() {
+        return read_curve(&file);
+    }
+    run_curve(dir)
+}
+
 /// The run folder of `seed` under `out`.
 pub fn seed_dir(out: &Path, seed: u64) -> PathBuf {
     out.join(format!("seed-{seed}"))

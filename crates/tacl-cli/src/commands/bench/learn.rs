@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use tacl_train::TrainConfig;
 use tacl_train::bench_learn::{
-    CurvePoint, MILESTONES, Milestones, median, milestones, read_curve, run_curve, seed_dir,
+    CurvePoint, MILESTONES, Milestones, median, milestones, reference_curve, run_curve, seed_dir,
     train_seed,
 };
 
@@ -32,7 +32,8 @@ pub struct LearnArgs {
     #[arg(long, default_value = "tacl")]
     label: String,
     /// A reference learner's curves: LABEL=DIR, with DIR/seed-<seed>/curve.jsonl
-    /// (as examples/rsl_rl_flat.py writes them) for every seed. Repeatable.
+    /// (as examples/rsl_rl_flat.py writes them) or a tacl run (another
+    /// configuration's `bench learn --out`) for every seed. Repeatable.
     #[arg(long = "reference")]
     references: Vec<String>,
     /// Override runner.num_threads. Range [1, 256].
@@ -79,8 +80,7 @@ pub fn run(a: &LearnArgs) -> Result<()> {
             "--reference {r}: the label {label} is this learner's"
         );
         for &s in &a.seeds {
-            let p = seed_dir(std::path::Path::new(dir), s).join("curve.jsonl");
-            let c = read_curve(&p)?;
+            let c = reference_curve(&seed_dir(std::path::Path::new(dir), s))?;
             curves.entry(label.to_string()).or_default().push(c);
         }
     }
