@@ -45,6 +45,10 @@ pub struct Series {
     /// An interval around the line, drawn as a translucent band in its
     /// colour: (x, low, high), in x order (empty: none).
     pub band: Vec<(f64, f64, f64)>,
+    /// The palette entry to draw in (`None`: the series' own index), so
+    /// that several lines of one learner share a colour; a series with an
+    /// empty label has no legend entry.
+    pub colour: Option<usize>,
 }
 
 /// A line chart.
@@ -139,7 +143,7 @@ pub fn line_chart(
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], style));
         }
         for (i, s) in chart.series.iter().enumerate() {
-            let colour = COLOURS[i % COLOURS.len()];
+            let colour = COLOURS[s.colour.unwrap_or(i) % COLOURS.len()];
             let band: Vec<&(f64, f64, f64)> = s
                 .band
                 .iter()
@@ -164,12 +168,14 @@ pub fn line_chart(
                 .copied()
                 .filter(|p| p.0.is_finite() && p.1.is_finite())
                 .collect();
-            c.draw_series(LineSeries::new(pts, colour.stroke_width(2)))
-                .map_err(|e| err(e.to_string()))?
-                .label(s.label.clone())
-                .legend(move |(x, y)| {
+            let drawn = c
+                .draw_series(LineSeries::new(pts, colour.stroke_width(2)))
+                .map_err(|e| err(e.to_string()))?;
+            if !s.label.is_empty() {
+                drawn.label(s.label.clone()).legend(move |(x, y)| {
                     PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2))
                 });
+            }
         }
         c.configure_series_labels()
             .background_style(WHITE.mix(0.85))

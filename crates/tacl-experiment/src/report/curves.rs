@@ -46,6 +46,7 @@ pub(crate) fn learning_curves(ctx: &Ctx, md: &mut String) -> Result<()> {
                     .iter()
                     .map(|(x, r)| (*x, r.ci_low, r.ci_high))
                     .collect(),
+                colour: None,
             });
         }
         let name = format!("learning-{}.png", p.name());

@@ -127,15 +127,28 @@ fn draw(
     seeds: &[u64],
     p: &std::path::Path,
 ) -> Result<()> {
+    // One colour a learner, its seeds' lines under one legend entry.
+    let seed_list = seeds
+        .iter()
+        .map(u64::to_string)
+        .collect::<Vec<_>>()
+        .join(", ");
     let series = curves
         .iter()
-        .flat_map(|(label, cs)| {
-            cs.iter().zip(seeds).map(move |(c, s)| tacl_plot::Series {
-                label: format!("{label} seed {s}"),
+        .enumerate()
+        .flat_map(|(k, (label, cs))| {
+            let legend = format!("{label}, seeds {seed_list}");
+            cs.iter().enumerate().map(move |(i, c)| tacl_plot::Series {
+                label: if i == 0 {
+                    legend.clone()
+                } else {
+                    String::new()
+                },
                 points: c
                     .iter()
                     .map(|q| (q.env_steps as f64 / 1e6, 100.0 * q.waypoint_completion))
                     .collect(),
+                colour: Some(k),
                 ..Default::default()
             })
         })
