@@ -191,14 +191,15 @@ impl<K: RunnerKind> Runner<K> {
         Ok(())
     }
 
-    /// The table with the stopping rules and the display cleared: what a
-    /// resume may not change.
+    /// The table with the stopping rules, the display and the initial save
+    /// (a new run's only) cleared: what a resume may not change.
     pub fn without_stopping_rules(&self) -> Self {
         Self {
             max_iterations: 0,
             max_wall_s: 0.0,
             max_env_steps: 0,
             progress: true,
+            save_initial: false,
             ..self.clone()
         }
     }
