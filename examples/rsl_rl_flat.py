@@ -75,8 +75,9 @@ class CurveEnv(RslRlEnv):
         self.curve, self.iterations, self.t0 = curve, iterations, time.time()
 
     def step(self, actions):
+        before = self.iteration
         out = super().step(actions)
-        if self._steps % self._steps_per_iteration == 0:
+        if self.iteration != before:
             c = sum(self.completion) / max(len(self.completion), 1)
             r = sum(self.returns) / max(len(self.returns), 1)
             rec = {

@@ -439,12 +439,9 @@ impl ActorCritic {
 
     /// Critic value, shape `[n]`.
     pub fn value(&self, obs: &Tensor) -> Tensor {
-        let inputs = if self.critic_inputs == self.layout.num_obs() as i64 {
-            obs.shallow_clone()
-        } else {
-            obs.narrow(1, 0, self.critic_inputs)
-        };
-        inputs.apply(&self.critic).squeeze_dim(1)
+        obs.narrow(1, 0, self.critic_inputs)
+            .apply(&self.critic)
+            .squeeze_dim(1)
     }
 
     /// Log-probability of `actions` under N(mean, std), summed over actions.

@@ -227,10 +227,10 @@ impl RunLoop<'_> {
         let (call_start, wall_at_start) = (Instant::now(), state.wall_s);
         let mut episodes = Vec::new();
         let mut it = start_it;
-        if r.save_initial && it == 0 && !self.opts.resume && !self.opts.no_checkpoints {
-            // The restart is a function of (seed, iteration): the loop's own
-            // restart before iteration 0 repeats it, so this save changes
-            // nothing that follows.
+        // The initial checkpoint holds the environments iteration 0 starts
+        // from, so the loop's first iteration does not restart them again.
+        let initial = r.save_initial && it == 0 && !self.opts.resume && !self.opts.no_checkpoints;
+        if initial {
             alg.restart(0)?;
             alg.before_checkpoint()?;
             if root {
@@ -241,7 +241,7 @@ impl RunLoop<'_> {
         }
         while stop_reason(r, self.opts, &state, it - start_it).is_none() {
             let t0 = Instant::now();
-            if alg.restarts_before(it, it == start_it, r.save_interval) {
+            if alg.restarts_before(it, it == start_it && !initial, r.save_interval) {
                 alg.restart(it)?;
             }
             // Collect and reduce.
